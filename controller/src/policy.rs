@@ -1,0 +1,145 @@
+//! Feedback policies: what the controller applies at a sampling instant.
+//!
+//! A [`Policy`] maps the sampled state `x(t_i)` to the control held over
+//! `[t_i, t_i + δ)` (step 3 of the MPC algorithm of Section III). `Kaux`
+//! applies the auxiliary law; `Mpc` solves `P(x_{t_i}, T_c, T_p)` and applies
+//! `k^{Λ1}(x_{t_i})`. Both the single-process `sim` and the `controller`
+//! process go through this type, so they decide identically.
+
+use serde::{Deserialize, Serialize};
+use shared::model::{k_aux, BangBangDesign, Control, State};
+use thiserror::Error;
+
+/// Which feedback the controller applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    /// The auxiliary law `k_aux` (`Λ = 0` everywhere).
+    Kaux,
+    /// The robust min–max MPC.
+    #[default]
+    Mpc,
+}
+
+/// Which disturbance family the MPC's maximiser searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum AdversaryKind {
+    /// The default scenario tree (fast).
+    #[default]
+    Default,
+    /// The stronger, slower adversary.
+    Strong,
+}
+
+/// How to build a [`Policy`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PolicyConfig {
+    /// Which feedback.
+    pub kind: PolicyKind,
+    /// `N_c`, control horizon in intervals (MPC only).
+    pub control_steps: usize,
+    /// The maximiser's scenario family (MPC only).
+    pub adversary: AdversaryKind,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self {
+            kind: PolicyKind::Mpc,
+            control_steps: 2,
+            adversary: AdversaryKind::Default,
+        }
+    }
+}
+
+/// What a solve reported, for logs, diagnostics and the `sim` summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveSummary {
+    /// `V(x_t)`, the value of the returned strategy (`+∞` if infeasible).
+    pub value: f64,
+    /// `V` with `Λ = 0` (`k_aux` throughout).
+    pub value_kaux: f64,
+    /// Wall time of the solve, microseconds.
+    pub solve_time_us: f64,
+    /// The solver status, as a short name.
+    pub status: String,
+}
+
+/// The control to hold over the next interval, and how it was found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision<const M: usize> {
+    /// The control.
+    pub control: Control<M>,
+    /// The solve behind it (`None` for `k_aux`).
+    pub solve: Option<SolveSummary>,
+}
+
+/// A policy cannot decide for this state or could not be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PolicyError {
+    /// A state component is NaN or infinite.
+    #[error("state component {index} = {value} is not finite")]
+    NonFiniteState {
+        /// Which component.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// The state is outside `X`.
+    #[error("state {state:?} is outside the state constraint X")]
+    OutsideStateConstraint {
+        /// The state.
+        state: Vec<f64>,
+    },
+    /// The requested policy is not available.
+    #[error("policy {0:?} is not available in this build")]
+    Unavailable(PolicyKind),
+}
+
+/// A feedback policy over a bang–bang design.
+#[derive(Debug, Clone)]
+pub struct Policy<D> {
+    design: D,
+    config: PolicyConfig,
+}
+
+impl<D> Policy<D> {
+    /// Builds the policy.
+    pub fn new(design: D, config: PolicyConfig) -> Result<Self, PolicyError> {
+        if config.kind == PolicyKind::Mpc {
+            return Err(PolicyError::Unavailable(PolicyKind::Mpc));
+        }
+        Ok(Self { design, config })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PolicyConfig {
+        &self.config
+    }
+
+    /// The control to hold over `[t_i, t_i + δ)` given the sampled `x(t_i)`.
+    pub fn decide<const N: usize, const M: usize, const P: usize>(
+        &mut self,
+        x: &State<N>,
+    ) -> Result<Decision<M>, PolicyError>
+    where
+        D: BangBangDesign<N, M, P>,
+    {
+        if let Some((index, value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(PolicyError::NonFiniteState {
+                index,
+                value: *value,
+            });
+        }
+        if !self.design.satisfies_state_constraint(x) {
+            return Err(PolicyError::OutsideStateConstraint {
+                state: x.iter().copied().collect(),
+            });
+        }
+        Ok(Decision {
+            control: k_aux(&self.design, x),
+            solve: None,
+        })
+    }
+}

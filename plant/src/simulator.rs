@@ -1,0 +1,121 @@
+//! The simulated plant: integrates the model one sampling interval at a time
+//! under a disturbance signal, with the control held over the interval (the
+//! CLSS solution concept of Section II).
+//!
+//! This one type is used by the single-process `sim` *and* by the `plant`
+//! process, so a lockstep three-process run and `sim` step through exactly
+//! the same floating-point operations and agree bit for bit.
+
+use shared::disturbance::DisturbanceSpec;
+use shared::model::Model;
+use shared::unicycle::{Unicycle, UnicycleControl, UnicycleState};
+
+/// What one interval did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntervalRecord {
+    /// Index `k` of the interval `[t_k, t_k + δ)`.
+    pub interval: u64,
+    /// The control held over the interval.
+    pub control: UnicycleControl,
+    /// The disturbance applied over the interval.
+    pub disturbance: f64,
+    /// `∫ L` over the interval.
+    pub running_cost: f64,
+    /// `x(s) ∈ X` for the whole interval.
+    pub stayed_in_state_constraint: bool,
+}
+
+/// A simulated unicycle plant.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    model: Unicycle,
+    disturbance: DisturbanceSpec,
+    state: UnicycleState,
+    interval: u64,
+}
+
+impl Simulator {
+    /// A plant at `initial_state` at `t = 0`.
+    pub fn new(
+        model: Unicycle,
+        disturbance: DisturbanceSpec,
+        initial_state: UnicycleState,
+    ) -> Self {
+        Self {
+            model,
+            disturbance,
+            state: model.normalize_state(&initial_state),
+            interval: 0,
+        }
+    }
+
+    /// The current (sampled) state `x(t_k)`.
+    pub fn state(&self) -> &UnicycleState {
+        &self.state
+    }
+
+    /// The index `k` of the current sampling instant `t_k = k δ`.
+    pub fn interval(&self) -> u64 {
+        self.interval
+    }
+
+    /// The current time `t_k = k δ`, seconds.
+    pub fn time_s(&self) -> f64 {
+        self.interval as f64 * self.model.params().delta
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Unicycle {
+        &self.model
+    }
+
+    /// The disturbance the next interval will apply.
+    pub fn next_disturbance(&self) -> f64 {
+        self.disturbance
+            .value(self.interval, self.model.params().d_max)
+    }
+
+    /// Holds `control` over `[t_k, t_k + δ)` and advances to `t_{k+1}`.
+    pub fn advance(&mut self, control: &UnicycleControl) -> IntervalRecord {
+        let disturbance = self.next_disturbance();
+        let outcome = self.model.step(
+            &self.state,
+            control,
+            &nalgebra::SVector::from([disturbance]),
+            self.model.params().delta,
+        );
+        let record = IntervalRecord {
+            interval: self.interval,
+            control: *control,
+            disturbance,
+            running_cost: outcome.running_cost,
+            stayed_in_state_constraint: outcome.stayed_in_state_constraint,
+        };
+        self.state = outcome.state;
+        self.interval += 1;
+        record
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::unicycle::UnicycleParams;
+
+    #[test]
+    fn advances_time_and_state_with_the_held_control() {
+        let model = Unicycle::new(UnicycleParams::default()).unwrap();
+        let mut sim = Simulator::new(
+            model,
+            DisturbanceSpec::Const { value: 0.1 },
+            Unicycle::state(0.5, 0.0, 0.0),
+        );
+        let record = sim.advance(&nalgebra::SVector::from([1.0, 1.0]));
+        let delta = model.params().delta;
+        assert_eq!(record.interval, 0);
+        assert_eq!(record.disturbance, 0.1);
+        assert!((sim.state()[0] - (0.5 + 2.2 * delta)).abs() < 1e-12);
+        assert_eq!(sim.interval(), 1);
+        assert!((sim.time_s() - delta).abs() < 1e-15);
+    }
+}

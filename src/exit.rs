@@ -1,0 +1,31 @@
+//! Exit codes, and the error type that carries "bad input" through `anyhow`.
+
+/// Ran and succeeded (for `sim`: Θ reached).
+pub const SUCCESS: u8 = 0;
+/// Failed for a reason other than bad input.
+pub const FAILURE: u8 = 1;
+/// Malformed flags or configuration; nothing was run or written.
+pub const BAD_INPUT: u8 = 2;
+/// Ran, but Θ was not reached by t-max.
+pub const NOT_REACHED: u8 = 3;
+/// Ran, and the state left X.
+pub const LEFT_X: u8 = 4;
+
+/// A bad-input error: the message names the flag or key and the value.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Shorthand for a [`BadInput`] error.
+pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(BadInput(message.into()))
+}
+
+/// The exit code for an error: [`BAD_INPUT`] if any cause is a [`BadInput`].
+pub fn code_for(error: &anyhow::Error) -> u8 {
+    if error.chain().any(|cause| cause.is::<BadInput>()) {
+        BAD_INPUT
+    } else {
+        FAILURE
+    }
+}

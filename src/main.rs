@@ -1,0 +1,77 @@
+//! `minmax-mpc`: one binary, several processes.
+//!
+//! With no subcommand it runs the main job, the three-process demo
+//! ([`launcher`]). The launcher starts this same executable again as
+//! `minmax-mpc plant …`, `minmax-mpc controller …` and
+//! `minmax-mpc recorder …`, so the three are real, separate processes that
+//! talk only over iceoryx2, while `cargo run --release` builds one binary.
+//! `sim` is the single-process closed loop with no IPC.
+//!
+//! Exit codes: 0 success (for `sim`: Θ reached), 1 failure, 2 bad input
+//! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
+//! 4 the state left X.
+
+mod exit;
+mod launcher;
+mod sim;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "minmax-mpc",
+    version,
+    about = "Robust min-max MPC with bang-bang feedbacks (Fontes & Magni, IEEE TAC 2003)",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Flags of the default command, `run`.
+    #[command(flatten)]
+    run: launcher::RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The three-process demo: plant, controller and recorder over iceoryx2 (default).
+    Run(launcher::RunArgs),
+    /// Single-process closed loop with no IPC.
+    Sim(sim::SimArgs),
+    /// The plant process (simulator).
+    Plant(plant::cli::PlantArgs),
+    /// The controller process (MPC).
+    Controller(controller::cli::ControllerArgs),
+    /// The recorder process, and tools to inspect and verify recordings.
+    Recorder(recorder::cli::RecorderArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => {
+            // clap prints help/version to stdout with exit 0, usage errors with 2.
+            let _ = error.print();
+            return ExitCode::from(if error.use_stderr() {
+                exit::BAD_INPUT
+            } else {
+                0
+            });
+        }
+    };
+    let outcome = match cli.command.unwrap_or(Command::Run(cli.run)) {
+        Command::Run(args) => launcher::run(args),
+        Command::Sim(args) => sim::run(args),
+        Command::Plant(args) => plant::cli::run(args),
+        Command::Controller(args) => controller::cli::run(args),
+        Command::Recorder(args) => recorder::cli::run(args),
+    };
+    match outcome {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(exit::code_for(&error))
+        }
+    }
+}

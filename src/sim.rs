@@ -1,0 +1,343 @@
+//! `sim`: the single-process closed loop, no IPC.
+//!
+//! At each sampling instant `t_k = k δ` the policy sees only the sampled
+//! state `x(t_k)` and returns a control that is held over `[t_k, t_k + δ)`
+//! (CLSS, Section II); the plant is integrated over the interval with the
+//! model's own step (closed form for the unicycle) under the disturbance of
+//! that interval. The run stops at the first sample inside `Θ`, or at
+//! `t-max`. The cost is `∫ L` up to that sample.
+
+use crate::exit::{self, bad_input};
+use anyhow::Context;
+use clap::Args;
+use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind, SolveSummary};
+use plant::simulator::Simulator;
+use serde::Serialize;
+use shared::disturbance::DisturbanceSpec;
+use shared::model::BangBangDesign;
+use shared::unicycle::geometry::planar_radius;
+use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
+use std::process::ExitCode;
+
+/// Flags of `sim`.
+#[derive(Debug, Clone, Args)]
+pub struct SimArgs {
+    /// Initial state `x,y,theta` (metres, metres, radians); `‖(x, y)‖ ≤ R`.
+    #[arg(
+        long,
+        default_value = "-0.7071,0.7071,-0.7854",
+        allow_hyphen_values = true
+    )]
+    pub x0: String,
+    /// Feedback policy.
+    #[arg(long, value_enum, default_value_t = PolicyKind::Kaux)]
+    pub policy: PolicyKind,
+    /// Control horizon `N_c` in intervals (MPC only).
+    #[arg(long, default_value_t = 2)]
+    pub nc: usize,
+    /// The MPC's adversary.
+    #[arg(long, value_enum, default_value_t = AdversaryKind::Default)]
+    pub adversary: AdversaryKind,
+    /// Disturbance the plant applies: `none`, `const:D` or `random:SEED`.
+    #[arg(long, default_value = "none", allow_hyphen_values = true)]
+    pub disturbance: String,
+    /// Stop after this many seconds if Θ is not reached.
+    #[arg(long, default_value_t = 20.0)]
+    pub t_max: f64,
+    /// Which version of the paper's formulas.
+    #[arg(long, default_value = "corrected")]
+    pub formulas: String,
+    /// Inter-sampling time δ in seconds (default: from the bound of Section VI-E).
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// Print one JSON object instead of a human summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Percentiles of the solve times, microseconds.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SolveTimes {
+    /// Mean.
+    pub mean: f64,
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// The outcome of a `sim` run (the `--json` object).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SimReport {
+    /// Θ was reached at a sampling instant.
+    pub reached: bool,
+    /// Time of the first sample in Θ, seconds (`null` if not reached).
+    pub t_reach_s: Option<f64>,
+    /// `∫ L` until Θ or t-max.
+    pub cost: f64,
+    /// Largest `‖(x, y)‖` at any sample.
+    pub max_radius: f64,
+    /// Intervals simulated.
+    pub steps: u64,
+    /// Final sampled state `[x, y, theta]`.
+    pub x_final: [f64; 3],
+    /// The state left X during some interval.
+    pub left_x: bool,
+    /// Policy used.
+    pub policy: PolicyKind,
+    /// `N_c` (MPC only).
+    pub nc: Option<usize>,
+    /// Formulas used.
+    pub formulas: Formulas,
+    /// δ, seconds.
+    pub delta_s: f64,
+    /// Disturbance applied.
+    pub disturbance: String,
+    /// Solve times (MPC only).
+    pub solve_us: Option<SolveTimes>,
+    /// Samples where `V` rose above the previous `V` minus `∫ L` over the
+    /// interval, beyond a tolerance (Lemma 4.4 says it should not; MPC only).
+    pub value_increases: Option<u64>,
+    /// Solves that returned `V > V(Λ = 0)` (must be 0; MPC only).
+    pub worse_than_kaux: Option<u64>,
+    /// `V` at the first solve (MPC only).
+    pub v0: Option<f64>,
+    /// `V(Λ = 0)` at the first solve (MPC only).
+    pub v0_kaux: Option<f64>,
+}
+
+/// Tolerance of the Lemma 4.4 check, relative to `V`.
+const VALUE_INCREASE_TOLERANCE: f64 = 1e-9;
+
+/// Parses `x,y,theta` and checks it against `X`.
+pub fn parse_x0(text: &str, params: &UnicycleParams) -> anyhow::Result<UnicycleState> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(bad_input(format!(
+            "--x0 '{text}': expected 3 comma-separated numbers x,y,theta, got {}",
+            parts.len()
+        )));
+    }
+    let mut values = [0.0; 3];
+    for (slot, part) in values.iter_mut().zip(&parts) {
+        let value: f64 = part
+            .parse()
+            .map_err(|_| bad_input(format!("--x0 '{text}': '{part}' is not a number")))?;
+        if !value.is_finite() {
+            return Err(bad_input(format!("--x0 '{text}': '{part}' is not finite")));
+        }
+        *slot = value;
+    }
+    let radius = planar_radius(values[0], values[1]);
+    if radius > params.radius {
+        return Err(bad_input(format!(
+            "--x0 '{text}': ‖(x, y)‖ = {radius} is outside X (radius R = {})",
+            params.radius
+        )));
+    }
+    Ok(Unicycle::state(values[0], values[1], values[2]))
+}
+
+/// Builds the model from `--formulas` and `--delta`.
+pub fn build_model(formulas: &str, delta: Option<f64>) -> anyhow::Result<Unicycle> {
+    let formulas: Formulas = formulas
+        .parse()
+        .map_err(|message: String| bad_input(format!("--formulas: {message}")))?;
+    let mut params = UnicycleParams::paper(formulas);
+    if let Some(delta) = delta {
+        params.delta = delta;
+    }
+    Unicycle::new(params).map_err(|error| match error {
+        shared::unicycle::ParamsError::DeltaAboveBound { .. }
+        | shared::unicycle::ParamsError::NotPositive { field: "delta", .. }
+        | shared::unicycle::ParamsError::NotFinite { field: "delta", .. } => {
+            bad_input(format!("--delta: {error}"))
+        }
+        other => bad_input(other.to_string()),
+    })
+}
+
+/// Parses `--disturbance` and checks it against `d_max`.
+pub fn parse_disturbance(text: &str, d_max: f64) -> anyhow::Result<DisturbanceSpec> {
+    let spec: DisturbanceSpec = text
+        .parse()
+        .map_err(|error| bad_input(format!("--disturbance: {error}")))?;
+    spec.validate(d_max)
+        .map_err(|error| bad_input(format!("--disturbance: {error}")))?;
+    Ok(spec)
+}
+
+/// The closed loop of `sim`, also used by the experiments and tests.
+pub fn simulate(
+    model: Unicycle,
+    x0: UnicycleState,
+    config: PolicyConfig,
+    disturbance: DisturbanceSpec,
+    t_max_s: f64,
+) -> anyhow::Result<SimReport> {
+    let mut policy = Policy::new(model, config).context("building the policy")?;
+    let mut plant = Simulator::new(model, disturbance, x0);
+    let delta = model.params().delta;
+    let max_steps = (t_max_s / delta).ceil() as u64;
+    let mut cost = 0.0;
+    let mut max_radius = planar_radius(x0[0], x0[1]);
+    let mut left_x = false;
+    let mut reached = false;
+    let mut solves: Vec<SolveSummary> = Vec::new();
+    let mut interval_costs: Vec<f64> = Vec::new();
+    while plant.interval() < max_steps {
+        let x = *plant.state();
+        if model.in_target(&x) {
+            reached = true;
+            break;
+        }
+        let decision = policy
+            .decide(&x)
+            .with_context(|| format!("deciding at t = {:.4} s", plant.time_s()))?;
+        if let Some(solve) = decision.solve {
+            solves.push(solve);
+        }
+        let record = plant.advance(&decision.control);
+        cost += record.running_cost;
+        interval_costs.push(record.running_cost);
+        let x = plant.state();
+        max_radius = max_radius.max(planar_radius(x[0], x[1]));
+        if !record.stayed_in_state_constraint {
+            left_x = true;
+            break;
+        }
+    }
+    if !reached && model.in_target(plant.state()) && !left_x {
+        reached = true;
+    }
+    let x = *plant.state();
+    let is_mpc = config.kind == PolicyKind::Mpc;
+    Ok(SimReport {
+        reached,
+        t_reach_s: reached.then(|| plant.time_s()),
+        cost,
+        max_radius,
+        steps: plant.interval(),
+        x_final: [x[0], x[1], x[2]],
+        left_x,
+        policy: config.kind,
+        nc: is_mpc.then_some(config.control_steps),
+        formulas: model.params().formulas,
+        delta_s: delta,
+        disturbance: disturbance.to_string(),
+        solve_us: is_mpc.then(|| solve_times(&solves)).flatten(),
+        value_increases: is_mpc.then(|| count_value_increases(&solves, &interval_costs)),
+        worse_than_kaux: is_mpc.then(|| {
+            solves
+                .iter()
+                .filter(|s| s.value > s.value_kaux * (1.0 + 1e-12) + 1e-12)
+                .count() as u64
+        }),
+        v0: solves.first().map(|s| s.value),
+        v0_kaux: solves.first().map(|s| s.value_kaux),
+    })
+}
+
+/// Mean and percentiles of the solve times.
+fn solve_times(solves: &[SolveSummary]) -> Option<SolveTimes> {
+    if solves.is_empty() {
+        return None;
+    }
+    let mut times: Vec<f64> = solves.iter().map(|s| s.solve_time_us).collect();
+    times.sort_by(f64::total_cmp);
+    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    Some(SolveTimes {
+        mean: times.iter().sum::<f64>() / times.len() as f64,
+        p50: at(0.5),
+        p99: at(0.99),
+        max: at(1.0),
+    })
+}
+
+/// Lemma 4.4: `V(t_{i+1}) ≤ V(t_i) − ∫_{t_i}^{t_{i+1}} L`. Counts violations.
+fn count_value_increases(solves: &[SolveSummary], interval_costs: &[f64]) -> u64 {
+    solves
+        .windows(2)
+        .zip(interval_costs)
+        .filter(|(pair, running_cost)| {
+            let (before, after) = (pair[0].value, pair[1].value);
+            before.is_finite()
+                && after
+                    > before - **running_cost + VALUE_INCREASE_TOLERANCE * before.abs().max(1.0)
+        })
+        .count() as u64
+}
+
+/// Runs `sim`.
+pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    let model = build_model(&args.formulas, args.delta)?;
+    let params = *model.params();
+    let x0 = parse_x0(&args.x0, &params)?;
+    let disturbance = parse_disturbance(&args.disturbance, params.d_max)?;
+    if !(args.t_max.is_finite() && args.t_max > 0.0) {
+        return Err(bad_input(format!(
+            "--t-max {}: must be a positive number of seconds",
+            args.t_max
+        )));
+    }
+    if args.policy == PolicyKind::Mpc && args.nc == 0 {
+        return Err(bad_input(
+            "--nc 0: the control horizon needs at least one interval",
+        ));
+    }
+    let config = PolicyConfig {
+        kind: args.policy,
+        control_steps: args.nc,
+        adversary: args.adversary,
+    };
+    let report = simulate(model, x0, config, disturbance, args.t_max)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_summary(&report);
+    }
+    Ok(ExitCode::from(if report.left_x {
+        exit::LEFT_X
+    } else if report.reached {
+        exit::SUCCESS
+    } else {
+        exit::NOT_REACHED
+    }))
+}
+
+fn print_summary(report: &SimReport) {
+    let [x, y, theta] = report.x_final;
+    match report.t_reach_s {
+        Some(t) => println!("reached Θ at t = {t:.3} s after {} intervals", report.steps),
+        None if report.left_x => println!("LEFT X after {} intervals", report.steps),
+        None => println!("did not reach Θ within {} intervals", report.steps),
+    }
+    println!(
+        "policy {:?}{}, formulas {}, δ = {:.6} s, disturbance {}",
+        report.policy,
+        report
+            .nc
+            .map(|n| format!(" (Nc = {n})"))
+            .unwrap_or_default(),
+        report.formulas,
+        report.delta_s,
+        report.disturbance
+    );
+    println!(
+        "cost ∫L = {:.5}, max radius = {:.4}, final state = ({x:.4}, {y:.4}, {theta:.4})",
+        report.cost, report.max_radius
+    );
+    if let Some(times) = &report.solve_us {
+        println!(
+            "solve time µs: mean {:.1}, p50 {:.1}, p99 {:.1}, max {:.1}; V rises {}, worse than k_aux {}",
+            times.mean,
+            times.p50,
+            times.p99,
+            times.max,
+            report.value_increases.unwrap_or(0),
+            report.worse_than_kaux.unwrap_or(0)
+        );
+    }
+}
