@@ -11,9 +11,7 @@
 //! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
 //! 4 the state left X.
 
-mod exit;
-mod launcher;
-mod sim;
+use minmax_mpc::{exit, launcher, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -1,0 +1,9 @@
+//! The `minmax-mpc` application: the launcher of the three-process demo, the
+//! single-process simulator and the exit-code conventions. The binary
+//! (`src/main.rs`) only parses the command line and dispatches here; tests
+//! and examples call these modules directly.
+#![warn(missing_docs)]
+
+pub mod exit;
+pub mod launcher;
+pub mod sim;
