@@ -18,7 +18,9 @@
 #![warn(missing_docs)]
 
 pub mod angle;
+pub mod contract;
 pub mod disturbance;
 pub mod integrate;
 pub mod model;
+pub mod scenario;
 pub mod unicycle;

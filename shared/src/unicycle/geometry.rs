@@ -109,6 +109,15 @@ pub fn phi2(params: &UnicycleParams, x: f64, y: f64) -> f64 {
     }
 }
 
+/// Slack added to both edges of the corrected cone, radians.
+///
+/// A robot driving exactly along a cone edge keeps aiming at the same aim
+/// point, but the aim angle recomputed from its new position differs from
+/// its heading by rounding (~1e-16 rad); without slack it would leave the
+/// cone on rounding alone and break RSC5b. 1e-9 rad is far below any
+/// physical resolution and far above rounding.
+pub const CONE_EDGE_TOLERANCE_RAD: f64 = 1e-9;
+
 /// The heading cone of `k_aux`: the headings from `φ_m` anticlockwise to
 /// `φ_M`, which point to the segment between the two aim points (every point
 /// of which lies within `ε0` of the origin).
@@ -161,7 +170,8 @@ impl HeadingCone {
     /// cone's bisector `c`: with `a = wrap(θ − c)` and half-width `w/2`,
     /// `σ_aux = (w/2 − a, a + w/2)`. Inside the cone both are `≥ 0`
     /// (forward); before it (`a < −w/2`) the robot turns anticlockwise;
-    /// after it, clockwise — always the shorter way round.
+    /// after it, clockwise — always the shorter way round. Both edges carry
+    /// [`CONE_EDGE_TOLERANCE_RAD`] of slack.
     pub fn sigma_aux(&self, theta: f64) -> [f64; 2] {
         match self.formulas {
             Formulas::Literal => [self.phi_max - theta, theta - self.phi_min],
@@ -169,7 +179,8 @@ impl HeadingCone {
                 let half_width = 0.5 * self.width();
                 let bisector = self.phi_min + half_width;
                 let offset = wrap_to_pi(theta - bisector);
-                [half_width - offset, offset + half_width]
+                let reach = half_width + CONE_EDGE_TOLERANCE_RAD;
+                [reach - offset, offset + reach]
             }
         }
     }
@@ -209,14 +220,18 @@ pub fn in_state_constraint(params: &UnicycleParams, x: f64, y: f64) -> bool {
 /// `(x, y, θ) ∈ S`, Section VI-B.
 ///
 /// Literal: `φ_m ≤ θ ≤ φ_M ∨ (x, y, θ) ∈ Θ ∨ (x, y) = (0, 0)`.
-/// Corrected (D2): `θ` in the cone `∨ Θ ∨ ‖(x, y)‖ ≤ ε1` — the whole
-/// `ε1`-disk, where `k_aux` only rotates towards heading 0, which is what
-/// makes `S` invariant under `k_aux` (RSC5b).
+/// Corrected (D2, D4): `(θ` in the cone `∨ Θ ∨ ‖(x, y)‖ ≤ ε1) ∧ x ∈ X` —
+/// the whole `ε1`-disk, where `k_aux` only rotates towards heading 0, which
+/// is what makes `S` invariant under `k_aux` (RSC5b); and intersected with
+/// `X`, as RSC1 requires `S ⊂ X`.
 pub fn in_terminal_set(params: &UnicycleParams, x: f64, y: f64, theta: f64) -> bool {
     if in_target(params, x, y, theta) {
         return true;
     }
     let radius = planar_radius(x, y);
+    if params.formulas == Formulas::Corrected && radius > params.radius {
+        return false;
+    }
     let in_extra_part = match params.formulas {
         Formulas::Literal => radius == 0.0,
         Formulas::Corrected => radius <= params.eps1,

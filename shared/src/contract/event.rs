@@ -1,0 +1,203 @@
+//! Events and log lines: what every process reports besides its data.
+//!
+//! An event is a named code plus a short human text. The code is what tests
+//! and the recorder match on; the text is for people. Codes are stable
+//! numbers (a foreign plant publishes the same numbers), listed in
+//! `docs/plant-contract.md`.
+
+use super::payloads::{text_of, truncate_utf8};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Bytes of [`Event::text`].
+pub const EVENT_TEXT_CAPACITY: usize = 224;
+
+/// Which process published an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EventSource {
+    /// The plant (simulator or real).
+    Plant = 1,
+    /// The controller.
+    Controller = 2,
+    /// The recorder.
+    Recorder = 3,
+    /// The launcher.
+    Launcher = 4,
+}
+
+/// Severity of an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+#[repr(u32)]
+pub enum EventLevel {
+    /// Progress and lifecycle.
+    Info = 1,
+    /// Something went wrong and was handled (e.g. a rejected sample).
+    Warn = 2,
+    /// The run cannot continue as intended.
+    Error = 3,
+}
+
+macro_rules! event_codes {
+    ($( $(#[$doc:meta])* $name:ident = $value:literal => $text:literal, )*) => {
+        /// Named event codes. The numbers are part of the contract.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        #[repr(u32)]
+        pub enum EventCode {
+            $( $(#[$doc])* $name = $value, )*
+        }
+
+        impl EventCode {
+            /// Every code, in numeric order.
+            pub const ALL: &'static [EventCode] = &[$(EventCode::$name,)*];
+
+            /// The stable snake_case name (used in logs and the MCAP).
+            pub fn name(self) -> &'static str {
+                match self { $(EventCode::$name => $text,)* }
+            }
+
+            /// The code with this number, if any.
+            pub fn from_u32(value: u32) -> Option<Self> {
+                match value { $($value => Some(EventCode::$name),)* _ => None }
+            }
+        }
+    };
+}
+
+event_codes! {
+    /// A process started and opened its services.
+    Started = 1 => "started",
+    /// A process is shutting down normally.
+    Stopping = 2 => "stopping",
+    /// The plant is waiting for a controller before starting its clock.
+    WaitingForController = 3 => "waiting_for_controller",
+    /// The plant reached `Θ`.
+    TargetReached = 10 => "target_reached",
+    /// The state left `X`.
+    LeftStateConstraint = 11 => "left_state_constraint",
+    /// `t_max` reached before `Θ`.
+    TimeLimit = 12 => "time_limit",
+    /// Controller: a sample had a NaN or infinite component.
+    SampleNotFinite = 20 => "sample_not_finite",
+    /// Controller: a sample was outside `X`.
+    SampleOutsideX = 21 => "sample_outside_x",
+    /// Controller: a sample's sequence number was lower than the last one.
+    SampleOutOfOrder = 22 => "sample_out_of_order",
+    /// Controller: a sample's sequence number equalled the last one.
+    SampleRepeated = 23 => "sample_repeated",
+    /// Controller: a sample's `state_dim` differs from the model's.
+    SampleWrongDimension = 24 => "sample_wrong_dimension",
+    /// Controller: the policy failed on a valid-looking sample.
+    PolicyFailed = 25 => "policy_failed",
+    /// Plant: a command had a NaN/inf component or one outside `U`.
+    CommandOutOfBounds = 30 => "command_out_of_bounds",
+    /// Plant: a command's `control_dim` differs from the model's.
+    CommandWrongDimension = 31 => "command_wrong_dimension",
+    /// Plant: a command with an unknown `status`.
+    CommandBadStatus = 32 => "command_bad_status",
+    /// Plant: the controller sent a stop command; `u = 0` is held.
+    CommandStop = 33 => "command_stop",
+    /// Plant: a command answered a sample other than a recent one (ignored).
+    CommandStale = 34 => "command_stale",
+    /// Plant (realtime): no fresh command within the watchdog timeout, `u = 0`.
+    WatchdogTripped = 40 => "watchdog_tripped",
+    /// Plant (realtime): fresh commands are back after a watchdog trip.
+    WatchdogCleared = 41 => "watchdog_cleared",
+    /// Plant (realtime): a sampling instant was missed.
+    DeadlineOverrun = 42 => "deadline_overrun",
+    /// A peer process disappeared.
+    PeerGone = 50 => "peer_gone",
+}
+
+/// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("mmpc.Event.v1")]
+pub struct Event {
+    /// Plant-clock time the event refers to, seconds (`t_k` of the sample
+    /// concerned; NaN if none).
+    pub time_s: f64,
+    /// `k` of the sample concerned (`u64::MAX` if none).
+    pub sequence: u64,
+    /// [`EventSource`] value.
+    pub source: u32,
+    /// [`EventLevel`] value.
+    pub level: u32,
+    /// [`EventCode`] value.
+    pub code: u32,
+    /// Valid bytes of `text`.
+    pub text_len: u32,
+    /// UTF-8 text, `text_len` bytes valid, rest zero.
+    pub text: [u8; EVENT_TEXT_CAPACITY],
+}
+
+impl Event {
+    /// An event; `text` is truncated to [`EVENT_TEXT_CAPACITY`] bytes at a
+    /// char boundary.
+    pub fn new(
+        source: EventSource,
+        level: EventLevel,
+        code: EventCode,
+        time_s: f64,
+        sequence: u64,
+        text: &str,
+    ) -> Self {
+        let mut event = Self {
+            time_s,
+            sequence,
+            source: source as u32,
+            level: level as u32,
+            code: code as u32,
+            text_len: 0,
+            text: [0; EVENT_TEXT_CAPACITY],
+        };
+        let bytes = truncate_utf8(text, EVENT_TEXT_CAPACITY);
+        event.text[..bytes.len()].copy_from_slice(bytes);
+        event.text_len = bytes.len() as u32;
+        event
+    }
+
+    /// The text ("" if a peer sent invalid UTF-8).
+    pub fn text(&self) -> &str {
+        let len = (self.text_len as usize).min(EVENT_TEXT_CAPACITY);
+        text_of(&self.text[..len])
+    }
+
+    /// The code, if it is a known one.
+    pub fn event_code(&self) -> Option<EventCode> {
+        EventCode::from_u32(self.code)
+    }
+
+    /// The code's name, or `unknown` for a number this build does not know.
+    pub fn code_name(&self) -> &'static str {
+        self.event_code().map_or("unknown", EventCode::name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_round_trip_and_names_are_unique() {
+        let mut names = std::collections::HashSet::new();
+        for &code in EventCode::ALL {
+            assert_eq!(EventCode::from_u32(code as u32), Some(code));
+            assert!(names.insert(code.name()));
+        }
+        assert_eq!(EventCode::from_u32(9999), None);
+    }
+
+    #[test]
+    fn text_is_truncated_and_read_back() {
+        let event = Event::new(
+            EventSource::Plant,
+            EventLevel::Warn,
+            EventCode::WatchdogTripped,
+            0.5,
+            5,
+            &"x".repeat(300),
+        );
+        assert_eq!(event.text().len(), EVENT_TEXT_CAPACITY);
+        assert_eq!(event.code_name(), "watchdog_tripped");
+    }
+}

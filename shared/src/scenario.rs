@@ -1,0 +1,370 @@
+//! The run scenario: everything that defines one run of the three-process
+//! system, as one validated value.
+//!
+//! The launcher builds it from defaults, an optional `--config FILE.toml` and
+//! the command-line flags (in that order of precedence, last wins), writes the
+//! resolved scenario into the run directory and hands that file to the
+//! recorder, which attaches it to the MCAP. Keeping it in `shared` means the
+//! recorder and any tool read the same struct the launcher wrote.
+//!
+//! Unknown keys are errors (`deny_unknown_fields`), and [`Scenario::validate`]
+//! names the key and the value of the first out-of-range entry, so a typo in
+//! a TOML file never silently falls back to a default.
+//!
+//! ```
+//! use shared::scenario::Scenario;
+//! let scenario = Scenario::from_toml_str("run_id = \"r1\"\nx0 = [0.5, 0.0, 1.0]\nmode = \"lockstep\"").unwrap();
+//! assert_eq!(scenario.x0, [0.5, 0.0, 1.0]);
+//! assert!(Scenario::from_toml_str("t_max = -1").is_err());
+//! assert!(Scenario::from_toml_str("tmax = 1").is_err());
+//! ```
+
+use crate::contract::{validate_run_id, LAMBDA_CAPACITY};
+use crate::disturbance::DisturbanceSpec;
+use crate::unicycle::{Formulas, UnicycleParams};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The largest `N_c` whose Λ fits [`crate::contract::Diagnostics`]
+/// (8 `f64`s per interval for the unicycle).
+pub const NC_MAX: usize = LAMBDA_CAPACITY / 8;
+
+/// Which feedback the controller applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScenarioPolicy {
+    /// The auxiliary law `k_aux`.
+    #[default]
+    Kaux,
+    /// The robust min–max MPC.
+    Mpc,
+}
+
+/// Which disturbance family the MPC's maximiser searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScenarioAdversary {
+    /// The default scenario tree.
+    #[default]
+    Default,
+    /// The stronger, slower adversary.
+    Strong,
+}
+
+/// Who owns the clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClockMode {
+    /// The plant samples every δ of wall time against absolute deadlines.
+    #[default]
+    Realtime,
+    /// The plant advances one interval per answered sample, as fast as the
+    /// controller allows; deterministic.
+    Lockstep,
+}
+
+/// Where the plant comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlantSource {
+    /// The launcher starts the simulator (`minmax-mpc plant`).
+    #[default]
+    Sim,
+    /// An external plant speaking the contract; the launcher waits for it.
+    External,
+}
+
+/// One run. Every field has a default, so a TOML file may give any subset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Run id: the service prefix `mmpc/<run_id>/` and the file stem of the
+    /// recording. Empty means "let the launcher generate one".
+    pub run_id: String,
+    /// Initial state `[x m, y m, θ rad]`, world frame; `‖(x, y)‖ ≤ R`.
+    pub x0: [f64; 3],
+    /// Feedback policy.
+    pub policy: ScenarioPolicy,
+    /// `N_c`, control horizon in intervals (MPC only), `1..=NC_MAX`.
+    pub nc: usize,
+    /// The MPC's adversary.
+    pub adversary: ScenarioAdversary,
+    /// Disturbance the simulated plant applies: `none`, `const:D`, `random:SEED`.
+    pub disturbance: String,
+    /// Clock mode.
+    pub mode: ClockMode,
+    /// Stop after this many seconds of plant time if Θ is not reached.
+    pub t_max: f64,
+    /// Which version of the paper's formulas.
+    pub formulas: Formulas,
+    /// δ, seconds (default: the bound of Section VI-E).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delta: Option<f64>,
+    /// Plant watchdog timeout, seconds (realtime; default 2δ).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub watchdog_timeout: Option<f64>,
+    /// Simulator or external plant.
+    pub plant: PlantSource,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            run_id: String::new(),
+            x0: [-0.7071, 0.7071, -0.7854],
+            policy: ScenarioPolicy::default(),
+            nc: 2,
+            adversary: ScenarioAdversary::default(),
+            disturbance: "none".to_string(),
+            mode: ClockMode::default(),
+            t_max: 20.0,
+            formulas: Formulas::default(),
+            delta: None,
+            watchdog_timeout: None,
+            plant: PlantSource::default(),
+        }
+    }
+}
+
+/// A scenario value is out of range. Names the TOML key (which is also the
+/// flag name with `_` for `-`).
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{key} = {value}: {reason}")]
+pub struct ScenarioInvalid {
+    /// The key.
+    pub key: &'static str,
+    /// The value as given.
+    pub value: String,
+    /// Why it is rejected.
+    pub reason: String,
+}
+
+/// A scenario file cannot be loaded.
+#[derive(Debug, Error)]
+pub enum ScenarioLoadError {
+    /// The file cannot be read.
+    #[error("cannot read scenario {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key or a value of the wrong type (the
+    /// message from `toml` names the key and line).
+    #[error("scenario {origin}: {message}")]
+    Parse {
+        /// The file, or `<string>`.
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// Parsed, but a value is out of range.
+    #[error("scenario {origin}: {source}")]
+    Invalid {
+        /// The file, or `<string>`.
+        origin: String,
+        /// What is wrong.
+        source: ScenarioInvalid,
+    },
+}
+
+impl Scenario {
+    /// Parses and validates a TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioLoadError> {
+        Self::parse(text, "<string>")
+    }
+
+    /// Reads, parses and validates a TOML file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioLoadError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioLoadError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses a TOML text without validating it (for merging with flags
+    /// before one final [`Scenario::validate`]).
+    pub fn parse_unvalidated(text: &str, origin: &str) -> Result<Self, ScenarioLoadError> {
+        toml::from_str(text).map_err(|error| ScenarioLoadError::Parse {
+            origin: origin.to_string(),
+            message: error.message().to_string()
+                + &error
+                    .span()
+                    .map(|span| format!(" (at byte {})", span.start))
+                    .unwrap_or_default(),
+        })
+    }
+
+    fn parse(text: &str, origin: &str) -> Result<Self, ScenarioLoadError> {
+        let scenario = Self::parse_unvalidated(text, origin)?;
+        scenario
+            .validate()
+            .map_err(|source| ScenarioLoadError::Invalid {
+                origin: origin.to_string(),
+                source,
+            })?;
+        Ok(scenario)
+    }
+
+    /// The TOML text of this scenario (what the launcher writes to the run
+    /// directory).
+    pub fn to_toml_string(&self) -> String {
+        // Serialising plain fields, enums and arrays cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The model parameters this scenario implies (formulas and δ).
+    pub fn params(&self) -> UnicycleParams {
+        let mut params = UnicycleParams::paper(self.formulas);
+        if let Some(delta) = self.delta {
+            params.delta = delta;
+        }
+        params
+    }
+
+    /// The watchdog timeout, seconds: the given one or 2δ.
+    pub fn watchdog_timeout_s(&self) -> f64 {
+        self.watchdog_timeout.unwrap_or(2.0 * self.params().delta)
+    }
+
+    /// The parsed disturbance (call after [`Scenario::validate`]).
+    pub fn disturbance_spec(&self) -> Result<DisturbanceSpec, ScenarioInvalid> {
+        let invalid = |reason: String| ScenarioInvalid {
+            key: "disturbance",
+            value: format!("'{}'", self.disturbance),
+            reason,
+        };
+        let spec: DisturbanceSpec = self
+            .disturbance
+            .parse()
+            .map_err(|e: crate::disturbance::DisturbanceSpecError| invalid(e.to_string()))?;
+        spec.validate(self.params().d_max)
+            .map_err(|e| invalid(e.to_string()))?;
+        Ok(spec)
+    }
+
+    /// Checks every value; the error names the first bad key. An empty
+    /// `run_id` is accepted (the launcher fills it in).
+    pub fn validate(&self) -> Result<(), ScenarioInvalid> {
+        if !self.run_id.is_empty() {
+            validate_run_id(&self.run_id).map_err(|e| ScenarioInvalid {
+                key: "run_id",
+                value: format!("'{}'", self.run_id),
+                reason: e.to_string(),
+            })?;
+        }
+        let params = self.params();
+        if let Some(delta) = self.delta {
+            params.validate().map_err(|e| ScenarioInvalid {
+                key: "delta",
+                value: delta.to_string(),
+                reason: e.to_string(),
+            })?;
+        }
+        let x0_text = || format!("{:?}", self.x0);
+        if let Some(v) = self.x0.iter().find(|v| !v.is_finite()) {
+            return Err(ScenarioInvalid {
+                key: "x0",
+                value: x0_text(),
+                reason: format!("{v} is not finite"),
+            });
+        }
+        let radius = self.x0[0].hypot(self.x0[1]);
+        if radius > params.radius {
+            return Err(ScenarioInvalid {
+                key: "x0",
+                value: x0_text(),
+                reason: format!(
+                    "‖(x, y)‖ = {radius} is outside X (radius R = {})",
+                    params.radius
+                ),
+            });
+        }
+        if !(1..=NC_MAX).contains(&self.nc) {
+            return Err(ScenarioInvalid {
+                key: "nc",
+                value: self.nc.to_string(),
+                reason: format!("must be in 1..={NC_MAX}"),
+            });
+        }
+        self.disturbance_spec()?;
+        if !(self.t_max.is_finite() && self.t_max > 0.0) {
+            return Err(ScenarioInvalid {
+                key: "t_max",
+                value: self.t_max.to_string(),
+                reason: "must be a positive number of seconds".to_string(),
+            });
+        }
+        if let Some(timeout) = self.watchdog_timeout {
+            if !(timeout.is_finite() && timeout > 0.0) {
+                return Err(ScenarioInvalid {
+                    key: "watchdog_timeout",
+                    value: timeout.to_string(),
+                    reason: "must be a positive number of seconds".to_string(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip_through_toml() {
+        let mut scenario = Scenario {
+            run_id: "r".into(),
+            delta: Some(0.01),
+            ..Scenario::default()
+        };
+        scenario.validate().unwrap();
+        scenario.mode = ClockMode::Lockstep;
+        let back = Scenario::from_toml_str(&scenario.to_toml_string()).unwrap();
+        assert_eq!(back, scenario);
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_by_name() {
+        let error = Scenario::from_toml_str("t_mx = 3.0")
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("t_mx"), "{error}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_key_and_value() {
+        let cases = [
+            ("x0 = [2.0, 0.0, 0.0]", "x0"),
+            ("x0 = [0.0, 0.0, nan]", "x0"),
+            ("nc = 0", "nc"),
+            ("nc = 99", "nc"),
+            ("t_max = 0.0", "t_max"),
+            ("disturbance = \"const:5\"", "disturbance"),
+            ("disturbance = \"wind\"", "disturbance"),
+            ("delta = -1.0", "delta"),
+            ("watchdog_timeout = 0.0", "watchdog_timeout"),
+            ("run_id = \"a/b\"", "run_id"),
+        ];
+        for (text, key) in cases {
+            match Scenario::from_toml_str(text) {
+                Err(ScenarioLoadError::Invalid { source, .. }) => {
+                    assert_eq!(source.key, key, "{text}");
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn wrong_types_are_parse_errors() {
+        assert!(matches!(
+            Scenario::from_toml_str("mode = \"fast\""),
+            Err(ScenarioLoadError::Parse { .. })
+        ));
+    }
+}

@@ -1,0 +1,113 @@
+//! k_aux in the single-process closed loop (issue 2 acceptance): from a grid
+//! of at least 200 states covering X0 the corrected formulas reach Θ within
+//! 6 s under every disturbance and never leave X; the literal formulas fail.
+
+use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
+use minmax_mpc::sim::{simulate, SimReport};
+use shared::disturbance::DisturbanceSpec;
+use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
+use std::f64::consts::PI;
+
+fn kaux() -> PolicyConfig {
+    PolicyConfig {
+        kind: PolicyKind::Kaux,
+        control_steps: 1,
+        adversary: AdversaryKind::Default,
+    }
+}
+
+/// 8 position angles × 4 radii (r = R included) × 8 headings, plus states
+/// in the ε1-disk, in the strip |x| < ε0 and with headings near ±π.
+fn grid(params: &UnicycleParams) -> Vec<UnicycleState> {
+    let mut states = Vec::new();
+    for radius in [0.2, 0.5, 0.8, params.radius] {
+        for i in 0..8 {
+            let position_angle = i as f64 * PI / 4.0 + 0.1;
+            for h in 0..8 {
+                let heading = -PI + h as f64 * PI / 4.0;
+                states.push(Unicycle::state(
+                    radius * position_angle.cos(),
+                    radius * position_angle.sin(),
+                    heading,
+                ));
+            }
+        }
+    }
+    for &(x, y) in &[
+        (0.02, 0.7),
+        (-0.03, -0.9),
+        (0.0, 1.0),
+        (0.05, 0.0),
+        (0.7, 0.0),
+        (-1.0, 0.0),
+    ] {
+        for heading in [PI - 1e-9, -PI, 3.0, -3.0, 0.0, 1.0] {
+            states.push(Unicycle::state(x, y, heading));
+        }
+    }
+    states
+}
+
+fn disturbances() -> [DisturbanceSpec; 4] {
+    [
+        DisturbanceSpec::None,
+        DisturbanceSpec::Const { value: 0.2 },
+        DisturbanceSpec::Const { value: -0.2 },
+        DisturbanceSpec::Random { seed: 7 },
+    ]
+}
+
+fn run(model: Unicycle, x0: UnicycleState, d: DisturbanceSpec, t_max: f64) -> SimReport {
+    simulate(model, x0, kaux(), d, t_max).expect("simulate")
+}
+
+#[test]
+fn corrected_kaux_reaches_target_from_every_grid_state_within_six_seconds() {
+    let model = Unicycle::new(UnicycleParams::default()).unwrap();
+    let states = grid(model.params());
+    assert!(states.len() >= 200);
+    let mut worst = (0.0, None);
+    for x0 in &states {
+        for d in disturbances() {
+            let report = run(model, *x0, d, 6.0);
+            assert!(!report.left_x, "left X from {x0:?} under {d}");
+            assert!(
+                report.reached,
+                "not reached from {x0:?} under {d}: {report:?}"
+            );
+            let t = report.t_reach_s.unwrap();
+            if t > worst.0 {
+                worst = (t, Some((*x0, d)));
+            }
+        }
+    }
+    println!("worst time to Θ: {:.3} s from {:?}", worst.0, worst.1);
+}
+
+#[test]
+fn literal_kaux_fails_from_some_grid_states() {
+    let model = Unicycle::new(UnicycleParams::paper(Formulas::Literal)).unwrap();
+    let states = grid(model.params());
+    let failures = states
+        .iter()
+        .filter(|x0| !run(model, **x0, DisturbanceSpec::None, 6.0).reached)
+        .count();
+    println!("literal k_aux: {failures} of {} states fail", states.len());
+    assert!(failures > 0);
+}
+
+#[test]
+fn kaux_from_the_documented_state_drives_straight_then_rotates() {
+    // From (−0.7071, 0.7071, −0.7854) the heading points at the origin:
+    // k_aux moves forward until within ε1, then only rotates.
+    let model = Unicycle::new(UnicycleParams::default()).unwrap();
+    let x0 = Unicycle::state(-0.7071, 0.7071, -0.7854);
+    let report = run(model, x0, DisturbanceSpec::None, 6.0);
+    let t = report.t_reach_s.unwrap();
+    assert!((t - 0.73).abs() < 0.03, "t_reach = {t}");
+    // Straight at speed 2 to r ≤ ε1, then rotation in place: the final
+    // position lies on the original ray towards the origin.
+    let [x, y, theta] = report.x_final;
+    assert!((x + y).abs() < 1e-3, "({x}, {y}) off the ray");
+    assert!(x.hypot(y) <= 0.1 && theta.abs() <= 0.25);
+}
