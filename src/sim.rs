@@ -42,13 +42,13 @@ pub struct SimArgs {
     #[arg(long, default_value = "none", allow_hyphen_values = true)]
     pub disturbance: String,
     /// Stop after this many seconds if Θ is not reached.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     pub t_max: f64,
     /// Which version of the paper's formulas.
     #[arg(long, default_value = "corrected")]
     pub formulas: String,
     /// Inter-sampling time δ in seconds (default: from the bound of Section VI-E).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub delta: Option<f64>,
     /// Print one JSON object instead of a human summary.
     #[arg(long)]
