@@ -109,6 +109,9 @@ pub struct Scenario {
 }
 
 impl Default for Scenario {
+    // The default start state is the one `sim` documents, written to four
+    // digits: (−1/√2, 1/√2) heading −π/4, not the exact constants.
+    #[allow(clippy::approx_constant)]
     fn default() -> Self {
         Self {
             run_id: String::new(),
