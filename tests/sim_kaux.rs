@@ -97,6 +97,8 @@ fn literal_kaux_fails_from_some_grid_states() {
 }
 
 #[test]
+// The state is given to four decimals in the issue; keep it as given.
+#[allow(clippy::approx_constant)]
 fn kaux_from_the_documented_state_drives_straight_then_rotates() {
     // From (−0.7071, 0.7071, −0.7854) the heading points at the origin:
     // k_aux moves forward until within ε1, then only rotates.
