@@ -98,11 +98,11 @@ mod tests {
             t,
             128,
         );
-        let exact_x = a + (x0 - a) * (-t as f64).exp();
+        let exact_x = a + (x0 - a) * (-t).exp();
         let b = x0 - a;
         let exact_cost = a * a * t
-            + 2.0 * a * b * (1.0 - (-t as f64).exp())
-            + b * b * (1.0 - (-2.0 * t as f64).exp()) / 2.0;
+            + 2.0 * a * b * (1.0 - (-t).exp())
+            + b * b * (1.0 - (-2.0 * t).exp()) / 2.0;
         assert!(
             (out.state[0] - exact_x).abs() < 1e-9,
             "{} vs {exact_x}",
