@@ -1,12 +1,220 @@
-//! The `recorder` process and its `inspect`/`verify` tools. Not yet implemented.
+//! `minmax-mpc recorder record|inspect|verify`.
+//!
+//! `record` is what the launcher starts; `inspect` and `verify` are tools
+//! for people and CI. Bad input (a flag value out of range, a bad run id, an
+//! unreadable scenario) prints one error naming the flag and exits 2 before
+//! anything is written; an unwritable output path fails at start, before
+//! any service is opened.
 
-use clap::Args;
+use crate::metadata::{self, SCENARIO_ATTACHMENT, SCENARIO_MEDIA_TYPE};
+use crate::recording::{RecorderClock, Recording, Service};
+use crate::subscribe::{StopReason, Subscriptions};
+use crate::writer::{RecordingOpenError, RecordingWriter, WriterSettings};
+use crate::{foxglove::LogLevel, inspect, scan, verify};
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use shared::contract::{EventCode, EventLevel, ServiceNames};
+use shared::scenario::Scenario;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// Exit code for bad input (same as the binary's `exit::BAD_INPUT`).
+const BAD_INPUT: u8 = 2;
 
 /// Command-line arguments of the `recorder`.
 #[derive(Debug, Clone, Args)]
-pub struct RecorderArgs {}
+pub struct RecorderArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: RecorderCommand,
+}
+
+/// The recorder's subcommands.
+#[derive(Debug, Clone, Subcommand)]
+pub enum RecorderCommand {
+    /// Record every service of a run into one MCAP file.
+    Record(RecordArgs),
+    /// Print channels, counts, duration, metadata and completeness of a recording.
+    Inspect {
+        /// The MCAP file.
+        file: PathBuf,
+    },
+    /// Exit non-zero if a recording is incomplete, has a bad CRC, a gap or
+    /// duplicate in a sequence, or times that go back.
+    Verify {
+        /// The MCAP file.
+        file: PathBuf,
+    },
+}
+
+/// Flags of `recorder record`.
+#[derive(Debug, Clone, Args)]
+pub struct RecordArgs {
+    /// Run id: the service prefix `mmpc/<run-id>/`.
+    #[arg(long)]
+    pub run_id: String,
+    /// Output file (created or truncated).
+    #[arg(long)]
+    pub output: PathBuf,
+    /// The run's scenario (TOML); attached to the recording and its values
+    /// put in the `run` metadata. Default: the built-in scenario.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Longest time a received sample may stay unwritten, seconds: the
+    /// most a SIGKILL can lose.
+    #[arg(long, default_value_t = WriterSettings::DEFAULT.flush_interval_s)]
+    pub flush_interval_s: f64,
+    /// After the plant's final sample, keep recording this long (seconds)
+    /// for the last commands and events, then finish the file. SIGINT or
+    /// SIGTERM finish it at any time.
+    #[arg(long, default_value_t = 1.0)]
+    pub linger_s: f64,
+}
 
 /// Runs the `recorder`.
-pub fn run(_args: RecorderArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("the recorder is not implemented yet")
+pub fn run(args: RecorderArgs) -> anyhow::Result<ExitCode> {
+    match args.command {
+        RecorderCommand::Record(args) => record(args),
+        RecorderCommand::Inspect { file } => {
+            let scan = scan::scan_file(&file)?;
+            print!("{}", inspect::report(&file.display().to_string(), &scan));
+            Ok(ExitCode::SUCCESS)
+        }
+        RecorderCommand::Verify { file } => {
+            let scan = scan::scan_file(&file)?;
+            let verdict = verify::verify(&scan);
+            print!(
+                "{}",
+                verify::report(&file.display().to_string(), &scan, &verdict)
+            );
+            Ok(if verdict.passed() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
+    }
+}
+
+fn bad_input(message: impl std::fmt::Display) -> anyhow::Result<ExitCode> {
+    eprintln!("error: {message}");
+    Ok(ExitCode::from(BAD_INPUT))
+}
+
+fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
+    let names = match ServiceNames::new(&args.run_id) {
+        Ok(names) => names,
+        Err(error) => return bad_input(format_args!("--run-id: {error}")),
+    };
+    let settings = WriterSettings {
+        flush_interval_s: args.flush_interval_s,
+        ..WriterSettings::DEFAULT
+    };
+    if let Err(error) = settings.validate() {
+        return bad_input(format_args!("--{error}"));
+    }
+    if !(args.linger_s.is_finite() && args.linger_s >= 0.0) {
+        return bad_input(format_args!(
+            "--linger-s = {} must be a finite number of seconds >= 0",
+            args.linger_s
+        ));
+    }
+    let (scenario, scenario_text, source) = match &args.scenario {
+        None => (Scenario::default(), None, "built-in defaults".to_string()),
+        Some(path) => {
+            let text = match std::fs::read_to_string(path) {
+                Ok(text) => text,
+                Err(error) => {
+                    return bad_input(format_args!("--scenario {}: {error}", path.display()))
+                }
+            };
+            match Scenario::from_toml_str(&text) {
+                Ok(scenario) => (scenario, Some(text), path.display().to_string()),
+                Err(error) => {
+                    return bad_input(format_args!("--scenario {}: {error}", path.display()))
+                }
+            }
+        }
+    };
+
+    let clock = RecorderClock::new();
+    let writer = match RecordingWriter::create(&args.output, settings) {
+        Ok(writer) => writer,
+        Err(error @ RecordingOpenError::Create { .. }) => {
+            return bad_input(format_args!("--output: {error}"))
+        }
+        Err(error) => return Err(error.into()),
+    };
+    let mut recording = Recording::start(writer, scenario.params(), clock)?;
+    let started_ns = clock.unix_ns(Instant::now());
+    let writer = recording.writer_mut();
+    writer.write_metadata(
+        metadata::RUN_METADATA,
+        metadata::run_metadata(&args.run_id, &scenario, &source, args.flush_interval_s),
+    )?;
+    if let Some(text) = &scenario_text {
+        writer.attach(
+            SCENARIO_ATTACHMENT,
+            SCENARIO_MEDIA_TYPE,
+            started_ns,
+            text.as_bytes(),
+        )?;
+    }
+    if !scenario.run_id.is_empty() && scenario.run_id != args.run_id {
+        recording.log(
+            LogLevel::Warning,
+            &format!(
+                "the scenario's run_id '{}' differs from --run-id '{}'; recording '{}'",
+                scenario.run_id, args.run_id, args.run_id
+            ),
+        )?;
+    }
+
+    let subscriptions = Subscriptions::open(&names)
+        .with_context(|| format!("recorder for run '{}'", args.run_id))?;
+    let started = format!(
+        "recording run '{}' to {} (flush every {} s)",
+        args.run_id,
+        args.output.display(),
+        args.flush_interval_s
+    );
+    recording.log(LogLevel::Info, &started)?;
+    subscriptions.publish_event(EventLevel::Info, EventCode::Started, &started);
+
+    let outcome = subscriptions.run(&mut recording, Duration::from_secs_f64(args.linger_s));
+    let stop_text = match &outcome {
+        Ok(StopReason::Signal) => "recorder stopping: signal received".to_string(),
+        Ok(StopReason::RunEnded) => "recorder stopping: the run ended".to_string(),
+        Err(error) => format!("recording failed: {error}"),
+    };
+    let level = if outcome.is_ok() {
+        EventLevel::Info
+    } else {
+        EventLevel::Error
+    };
+    subscriptions.publish_event(level, EventCode::Stopping, &stop_text);
+    if let Err(error) = outcome {
+        // Try to close the file properly; if the disk is full this fails
+        // too, and the file stays readable up to the last flush.
+        let _ = recording.log(LogLevel::Error, &stop_text);
+        let _ = recording.finish();
+        return Err(error).context(format!("recorder for run '{}'", args.run_id));
+    }
+    recording.log(LogLevel::Info, &stop_text)?;
+    let counts = *recording.service_counts();
+    let writes = recording.finish()?;
+    let mut summary = format!("recorder: wrote {}", args.output.display());
+    for service in Service::ALL {
+        let c = counts[service as usize];
+        summary.push_str(&format!(
+            "; {} {} received, {} rejected",
+            service.label(),
+            c.received,
+            c.rejected
+        ));
+    }
+    summary.push_str(&format!("; {} flushes", writes.flushes));
+    eprintln!("{summary}");
+    Ok(ExitCode::SUCCESS)
 }

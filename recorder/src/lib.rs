@@ -1,4 +1,25 @@
 //! The recorder: writes every run to MCAP with Foxglove-ready channels.
+//!
+//! One file per run, chunked and zstd-compressed with the summary and
+//! indexes at the end ([`writer`]); the project's messages on JSON channels
+//! with JSON Schemas whose field names read well in Foxglove's Plot panel
+//! ([`records`], [`topics`]); Foxglove's well-known `FrameTransform`,
+//! `SceneUpdate` and `Log` so the 3D and Log panels draw the run without
+//! set-up ([`foxglove`], [`scene`]); run metadata and the scenario as an
+//! attachment ([`metadata`]). [`recording`] ties these together per sample,
+//! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`inspect`] and
+//! [`verify`] read a file back. See `docs/recording.md`.
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod foxglove;
+pub mod inspect;
+pub mod metadata;
+pub mod recording;
+pub mod records;
+pub mod scan;
+pub mod scene;
+pub mod subscribe;
+pub mod topics;
+pub mod verify;
+pub mod writer;

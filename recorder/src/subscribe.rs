@@ -1,0 +1,319 @@
+//! The recorder's iceoryx2 side: subscribe to every service of a run and
+//! feed each sample to the [`Recording`], sleeping between samples.
+//!
+//! Each pub-sub service of the contract has an event service of the same
+//! name whose notifier fires after each send; the recorder attaches a
+//! listener for each to one `WaitSet` and blocks in it with a timeout equal
+//! to the time left until the next flush is due, so it never busy-polls and
+//! still flushes on time when nothing arrives. On every wake-up it drains
+//! the listeners (so the WaitSet sleeps again) and then every subscriber, in
+//! the fixed order state → command → diagnostics → ground truth → events.
+//!
+//! The WaitSet returns on SIGINT/SIGTERM, after which the caller finishes the
+//! file. A recorder that starts after the plant records from the sample it
+//! first receives (the state service keeps a history of one, so that is the
+//! current sample) and says so on `/log`.
+
+use crate::recording::Recording;
+use crate::writer::RecordingWriteError;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use shared::contract::{
+    state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
+    ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
+    STATE_QOS,
+};
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// The services of a run could not be opened.
+#[derive(Debug, Error)]
+pub enum SubscribeError {
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node: {0}")]
+    Node(String),
+    /// A service could not be opened or created (e.g. a peer created it
+    /// with an incompatible payload type or smaller QoS).
+    #[error("cannot open service '{service}': {reason}")]
+    Service {
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A port (subscriber, listener, publisher, notifier) could not be
+    /// created.
+    #[error("cannot create a {port} on '{service}': {reason}")]
+    Port {
+        /// Which kind of port.
+        port: &'static str,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The WaitSet could not be created or a listener attached.
+    #[error("cannot set up the wait set: {0}")]
+    WaitSet(String),
+}
+
+/// Recording stopped because of an error.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// Writing the file failed (what was flushed stays readable).
+    #[error(transparent)]
+    Write(#[from] RecordingWriteError),
+    /// Receiving from a service or waiting failed.
+    #[error("iceoryx2 failed while recording: {0}")]
+    Ipc(String),
+}
+
+/// Why the loop ended normally.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// SIGINT or SIGTERM.
+    Signal,
+    /// The plant's final sample was recorded and the linger time passed.
+    RunEnded,
+}
+
+struct Subscription<P: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<ipc::Service, P, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+fn service_name(name: &str) -> Result<ServiceName, SubscribeError> {
+    ServiceName::new(name).map_err(|error| SubscribeError::Service {
+        service: name.to_string(),
+        reason: format!("{error:?}"),
+    })
+}
+
+fn open_event(
+    node: &Node<ipc::Service>,
+    name: &str,
+    qos: &Qos,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, SubscribeError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(qos.max_notifiers)
+        .max_listeners(qos.max_listeners)
+        .max_nodes(qos.max_nodes)
+        .open_or_create()
+        .map_err(|error| SubscribeError::Service {
+            service: name.to_string(),
+            reason: format!("{error:?} (event service)"),
+        })
+}
+
+fn open_pubsub<P: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    qos: &Qos,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, P, ()>,
+    SubscribeError,
+> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<P>()
+        .history_size(qos.history_size)
+        .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|error| SubscribeError::Service {
+            service: name.to_string(),
+            reason: format!("{error:?}"),
+        })
+}
+
+impl<P: Debug + ZeroCopySend + 'static> Subscription<P> {
+    fn open(node: &Node<ipc::Service>, name: &str, qos: &Qos) -> Result<Self, SubscribeError> {
+        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
+            port,
+            service: name.to_string(),
+            reason: format!("{error:?}"),
+        };
+        let subscriber = open_pubsub::<P>(node, name, qos)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_error("subscriber", &e))?;
+        let listener = open_event(node, name, qos)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", &e))?;
+        Ok(Self {
+            subscriber,
+            listener,
+        })
+    }
+
+    /// Takes every pending sample and hands it to `record`; returns how
+    /// many there were.
+    fn drain(
+        &self,
+        mut record: impl FnMut(
+            &iceoryx2::sample::Sample<ipc::Service, P, ()>,
+        ) -> Result<(), RecordingWriteError>,
+    ) -> Result<usize, RunError> {
+        let mut count = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    record(&sample)?;
+                    count += 1;
+                }
+                Ok(None) => return Ok(count),
+                Err(error) => return Err(RunError::Ipc(format!("receive: {error:?}"))),
+            }
+        }
+    }
+}
+
+/// The recorder's ports on one run's services.
+pub struct Subscriptions {
+    // Ports must drop before the node that owns them: fields drop in
+    // declaration order, so `node` is last.
+    state: Subscription<StateSample>,
+    command: Subscription<Command>,
+    diagnostics: Subscription<Diagnostics>,
+    ground_truth: Subscription<GroundTruth>,
+    events: Subscription<Event>,
+    event_publisher: Publisher<ipc::Service, Event, ()>,
+    event_notifier: Notifier<ipc::Service>,
+    node: Node<ipc::Service>,
+}
+
+impl Subscriptions {
+    /// Opens (or creates) every service of the run `names` describes.
+    pub fn open(names: &ServiceNames) -> Result<Self, SubscribeError> {
+        let node = NodeBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|error| SubscribeError::Node(format!("{error:?}")))?;
+        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
+            port,
+            service: names.events.clone(),
+            reason: format!("{error:?}"),
+        };
+        let event_publisher = open_pubsub::<Event>(&node, &names.events, &EVENTS_QOS)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error("publisher", &e))?;
+        let event_notifier = open_event(&node, &names.events, &EVENTS_QOS)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", &e))?;
+        Ok(Self {
+            state: Subscription::open(&node, &names.state, &STATE_QOS)?,
+            command: Subscription::open(&node, &names.command, &COMMAND_QOS)?,
+            diagnostics: Subscription::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
+            ground_truth: Subscription::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS)?,
+            events: Subscription::open(&node, &names.events, &EVENTS_QOS)?,
+            event_publisher,
+            event_notifier,
+            node,
+        })
+    }
+
+    /// Publishes a recorder event to the other processes (best effort: a
+    /// failure to tell them is not a reason to stop recording).
+    pub fn publish_event(&self, level: EventLevel, code: EventCode, text: &str) {
+        let event = Event::new(EventSource::Recorder, level, code, f64::NAN, u64::MAX, text);
+        if self.event_publisher.send_copy(event).is_ok() {
+            let _ = self.event_notifier.notify();
+        }
+    }
+
+    /// Drains every subscriber once into `recording`; returns whether the
+    /// plant's final sample was among them.
+    fn drain_all(&self, recording: &mut Recording) -> Result<bool, RunError> {
+        let mut saw_final = false;
+        self.state.drain(|sample| {
+            saw_final |= sample.has(state_flags::FINAL);
+            recording.on_state(sample, Instant::now())
+        })?;
+        self.command
+            .drain(|sample| recording.on_command(sample, Instant::now()))?;
+        self.diagnostics
+            .drain(|sample| recording.on_diagnostics(sample, Instant::now()))?;
+        self.ground_truth
+            .drain(|sample| recording.on_ground_truth(sample, Instant::now()))?;
+        let own = self.event_publisher.id();
+        self.events.drain(|sample| {
+            // The recorder's own events are already on /log.
+            if sample.header().publisher_id() == own {
+                return Ok(());
+            }
+            recording.on_event(sample, Instant::now())
+        })?;
+        Ok(saw_final)
+    }
+
+    /// Records until SIGINT/SIGTERM, or until `linger` after the plant's
+    /// final sample. Flushes whenever the writer says a flush is due.
+    pub fn run(&self, recording: &mut Recording, linger: Duration) -> Result<StopReason, RunError> {
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|error| RunError::Ipc(format!("wait set: {error:?}")))?;
+        let listeners = [
+            &self.state.listener,
+            &self.command.listener,
+            &self.diagnostics.listener,
+            &self.ground_truth.listener,
+            &self.events.listener,
+        ];
+        let mut guards = Vec::with_capacity(listeners.len());
+        for listener in listeners {
+            guards.push(
+                waitset
+                    .attach_notification(listener)
+                    .map_err(|error| RunError::Ipc(format!("attach listener: {error:?}")))?,
+            );
+        }
+        let mut stop_at: Option<Instant> = None;
+        loop {
+            // Samples already waiting (the state history on connect, or
+            // everything that arrived while the previous batch was written).
+            if self.drain_all(recording)? && stop_at.is_none() {
+                stop_at = Some(Instant::now() + linger);
+            }
+            let now = Instant::now();
+            recording.writer_mut().flush_if_due(now)?;
+            if stop_at.is_some_and(|at| now >= at) {
+                return Ok(StopReason::RunEnded);
+            }
+            let mut timeout = recording.writer_mut().time_until_flush(now);
+            if let Some(at) = stop_at {
+                timeout = timeout.min(at.saturating_duration_since(now));
+            }
+            let result = waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+                .map_err(|error| RunError::Ipc(format!("wait: {error:?}")))?;
+            for listener in listeners {
+                listener
+                    .try_wait(|_| {})
+                    .map_err(|error| RunError::Ipc(format!("listener: {error:?}")))?;
+            }
+            if matches!(
+                result,
+                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+            ) {
+                // Take what arrived before the signal, then stop.
+                self.drain_all(recording)?;
+                return Ok(StopReason::Signal);
+            }
+        }
+    }
+
+    /// The node's name (for diagnostics).
+    pub fn node_name(&self) -> String {
+        self.node.name().to_string()
+    }
+}

@@ -1,0 +1,300 @@
+//! The MCAP file of one run: chunked, zstd-compressed, indexed, and readable
+//! up to the last flush if the recorder dies.
+//!
+//! Crash safety comes from two choices:
+//!
+//! * chunks are assembled in memory (`disable_seeking`, the mcap crate's
+//!   buffered chunk mode) and reach the file only whole, followed by their
+//!   message indexes, so after a SIGKILL the file is a valid MCAP data
+//!   section that ends at a chunk boundary (at worst with one torn record
+//!   after it, if the kill hit while a chunk was being written);
+//! * a chunk is closed and the file buffer written out at least every
+//!   `flush_interval` ([`RecordingWriter::flush_if_due`]), so a kill loses
+//!   at most the messages received in the last `flush_interval` (plus the
+//!   time the loop takes to notice, one wake-up).
+//!
+//! [`RecordingWriter::finish`] (normal stop, SIGINT, SIGTERM) writes the
+//! summary section (schemas, channels, statistics, chunk, metadata and
+//! attachment indexes) and the footer, which makes the file seekable and
+//! "complete" for `recorder inspect` and `recorder verify`.
+//!
+//! The write path allocates nothing per message: the mcap crate appends into
+//! its reused chunk buffer, and callers serialise into their own reused
+//! buffers.
+
+use crate::topics::{Topic, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use mcap::records::MessageHeader;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Settings of a [`RecordingWriter`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WriterSettings {
+    /// Longest time a received message may stay only in memory, seconds.
+    /// This bounds the loss on SIGKILL. Must be finite and `> 0`. Default 1.
+    pub flush_interval_s: f64,
+    /// zstd level (1–19; 0 means zstd's default, 3). Default 3.
+    pub zstd_level: u32,
+    /// Uncompressed chunk size at which a chunk is closed early, bytes.
+    /// Default 4 MiB.
+    pub chunk_size_bytes: u64,
+}
+
+impl WriterSettings {
+    /// The defaults: flush every second, zstd level 3, 4 MiB chunks.
+    pub const DEFAULT: WriterSettings = WriterSettings {
+        flush_interval_s: 1.0,
+        zstd_level: 3,
+        chunk_size_bytes: 4 * 1024 * 1024,
+    };
+
+    /// Checks every field; the error names the field and its value.
+    pub fn validate(&self) -> Result<(), WriterSettingsError> {
+        if !(self.flush_interval_s.is_finite() && self.flush_interval_s > 0.0) {
+            return Err(WriterSettingsError::FlushInterval(self.flush_interval_s));
+        }
+        if self.zstd_level > 19 {
+            return Err(WriterSettingsError::ZstdLevel(self.zstd_level));
+        }
+        if self.chunk_size_bytes == 0 {
+            return Err(WriterSettingsError::ChunkSize);
+        }
+        Ok(())
+    }
+
+    /// `flush_interval_s` as a [`Duration`] (call after [`Self::validate`]).
+    pub fn flush_interval(&self) -> Duration {
+        Duration::from_secs_f64(self.flush_interval_s)
+    }
+}
+
+impl Default for WriterSettings {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// A [`WriterSettings`] field is out of range.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum WriterSettingsError {
+    /// `flush_interval_s` is not a finite number `> 0`.
+    #[error("flush-interval-s = {0} must be a finite number of seconds > 0")]
+    FlushInterval(f64),
+    /// `zstd_level` is above 19.
+    #[error("zstd level = {0} must be in 0..=19")]
+    ZstdLevel(u32),
+    /// `chunk_size_bytes` is 0.
+    #[error("chunk size = 0 bytes must be > 0")]
+    ChunkSize,
+}
+
+/// The recording could not be started.
+#[derive(Debug, Error)]
+pub enum RecordingOpenError {
+    /// The settings are out of range.
+    #[error(transparent)]
+    Settings(#[from] WriterSettingsError),
+    /// The output file could not be created (missing directory, no
+    /// permission, read-only file system, …).
+    #[error("cannot create the recording {}: {source}", path.display())]
+    Create {
+        /// The output path.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file was created but writing its header, schemas and channels
+    /// failed (disk full, I/O error).
+    #[error("cannot write the start of the recording {}: {source}", path.display())]
+    Start {
+        /// The output path.
+        path: PathBuf,
+        /// Why.
+        source: mcap::McapError,
+    },
+}
+
+/// Writing to an open recording failed (disk full, I/O error). What was
+/// flushed before stays readable.
+#[derive(Debug, Error)]
+#[error("writing the recording failed: {0}")]
+pub struct RecordingWriteError(#[from] pub mcap::McapError);
+
+/// Counts kept while writing, for the final summary.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct WriteCounts {
+    /// Messages written, per topic (indexed by [`Topic::index`]).
+    pub messages: [u64; Topic::ALL.len()],
+    /// Bytes of message payload written (before compression).
+    pub payload_bytes: u64,
+    /// Chunk flushes triggered by the flush interval or an explicit flush.
+    pub flushes: u64,
+}
+
+/// The MCAP file of a run, open for writing.
+pub struct RecordingWriter {
+    mcap: mcap::Writer<BufWriter<File>>,
+    channel_ids: [u16; Topic::ALL.len()],
+    flush_interval: Duration,
+    last_flush: Instant,
+    counts: WriteCounts,
+    path: PathBuf,
+}
+
+impl RecordingWriter {
+    /// Creates (or truncates) `path`, writes the header and every channel
+    /// with its schema, and flushes them, so that an unwritable path or a
+    /// full disk fails here, at start.
+    pub fn create(path: &Path, settings: WriterSettings) -> Result<Self, RecordingOpenError> {
+        settings.validate()?;
+        let file = File::create(path).map_err(|source| RecordingOpenError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let start_error = |source| RecordingOpenError::Start {
+            path: path.to_path_buf(),
+            source,
+        };
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(settings.zstd_level)
+            // Compress on this thread: the machine is small and a chunk per
+            // second is little work.
+            .compression_threads(0)
+            .chunk_size(Some(settings.chunk_size_bytes))
+            // Buffered chunks: a chunk reaches the file only whole.
+            .disable_seeking(true)
+            .profile("")
+            .library(concat!("minmax-mpc-recorder-", env!("CARGO_PKG_VERSION")));
+        let mut mcap =
+            mcap::Writer::with_options(BufWriter::new(file), options).map_err(start_error)?;
+        let mut channel_ids = [0u16; Topic::ALL.len()];
+        let no_metadata = BTreeMap::new();
+        for topic in Topic::ALL {
+            let schema_id = mcap
+                .add_schema(
+                    topic.schema_name(),
+                    SCHEMA_ENCODING,
+                    topic.schema().as_bytes(),
+                )
+                .map_err(start_error)?;
+            channel_ids[topic.index()] = mcap
+                .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)
+                .map_err(start_error)?;
+        }
+        mcap.flush().map_err(start_error)?;
+        Ok(Self {
+            mcap,
+            channel_ids,
+            flush_interval: settings.flush_interval(),
+            last_flush: Instant::now(),
+            counts: WriteCounts::default(),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The output path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one message. `sequence` is the sample's own sequence number
+    /// (truncated to MCAP's 32 bits), `log_time_ns` when the recorder
+    /// received it and `publish_time_ns` the sample's own time, both in ns.
+    pub fn write(
+        &mut self,
+        topic: Topic,
+        sequence: u64,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordingWriteError> {
+        let header = MessageHeader {
+            channel_id: self.channel_ids[topic.index()],
+            // MCAP sequence numbers are 32 bits; `verify` compares them
+            // modulo 2³², so a run longer than 2³² samples still checks.
+            sequence: sequence as u32,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        self.mcap.write_to_known_channel(&header, data)?;
+        self.counts.messages[topic.index()] += 1;
+        self.counts.payload_bytes += data.len() as u64;
+        Ok(())
+    }
+
+    /// Writes a metadata record (closes the current chunk first).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), RecordingWriteError> {
+        self.mcap.write_metadata(&mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: entries,
+        })?;
+        Ok(())
+    }
+
+    /// Writes an attachment (closes the current chunk first).
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordingWriteError> {
+        self.mcap.attach(&mcap::Attachment {
+            log_time: time_ns,
+            create_time: time_ns,
+            name: name.to_owned(),
+            media_type: media_type.to_owned(),
+            data: std::borrow::Cow::Borrowed(data),
+        })?;
+        Ok(())
+    }
+
+    /// Closes the current chunk and writes everything buffered to the file.
+    pub fn flush(&mut self, now: Instant) -> Result<(), RecordingWriteError> {
+        self.mcap.flush()?;
+        self.last_flush = now;
+        self.counts.flushes += 1;
+        Ok(())
+    }
+
+    /// Flushes if `flush_interval` has passed since the last flush; returns
+    /// whether it did.
+    pub fn flush_if_due(&mut self, now: Instant) -> Result<bool, RecordingWriteError> {
+        if now.saturating_duration_since(self.last_flush) >= self.flush_interval {
+            self.flush(now)?;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// How long until the next flush is due (zero if it is overdue): the
+    /// longest the subscription loop may sleep.
+    pub fn time_until_flush(&self, now: Instant) -> Duration {
+        self.flush_interval
+            .saturating_sub(now.saturating_duration_since(self.last_flush))
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> &WriteCounts {
+        &self.counts
+    }
+
+    /// Writes the summary section and footer and closes the file.
+    pub fn finish(mut self) -> Result<WriteCounts, RecordingWriteError> {
+        self.mcap.finish()?;
+        // `finish` wrote the footer into the BufWriter; push it to the file
+        // and surface any error instead of losing it in a drop.
+        let mut file = self.mcap.into_inner();
+        std::io::Write::flush(&mut file).map_err(mcap::McapError::from)?;
+        Ok(self.counts)
+    }
+}
