@@ -23,7 +23,10 @@ fn recorded(test: &str) -> std::path::PathBuf {
     path
 }
 
-fn messages_by_topic(path: &std::path::Path) -> BTreeMap<String, Vec<(u32, u64, u64, Vec<u8>)>> {
+/// `(sequence, log_time, publish_time, data)` of one message.
+type Row = (u32, u64, u64, Vec<u8>);
+
+fn messages_by_topic(path: &std::path::Path) -> BTreeMap<String, Vec<Row>> {
     let bytes = std::fs::read(path).expect("read");
     let mut by_topic: BTreeMap<String, Vec<_>> = BTreeMap::new();
     for message in MessageStream::new(&bytes).expect("stream") {

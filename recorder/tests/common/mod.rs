@@ -31,7 +31,8 @@ pub fn state(k: u64, delta: f64) -> StateSample {
 
 /// The command answering sample `k`.
 pub fn command(k: u64) -> Command {
-    let mut command = Command::apply(k, &[1.0, if k % 3 == 0 { -1.0 } else { 1.0 }]).expect("fits");
+    let mut command =
+        Command::apply(k, &[1.0, if k.is_multiple_of(3) { -1.0 } else { 1.0 }]).expect("fits");
     command.command_sequence = k;
     command.compute_time_us = 250.0;
     command
