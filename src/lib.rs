@@ -5,5 +5,6 @@
 #![warn(missing_docs)]
 
 pub mod exit;
+pub mod experiments;
 pub mod launcher;
 pub mod sim;

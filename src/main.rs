@@ -11,7 +11,7 @@
 //! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
 //! 4 the state left X.
 
-use minmax_mpc::{exit, launcher, sim};
+use minmax_mpc::{exit, experiments, launcher, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -43,6 +43,8 @@ enum Command {
     Controller(controller::cli::ControllerArgs),
     /// The recorder process, and tools to inspect and verify recordings.
     Recorder(recorder::cli::RecorderArgs),
+    /// Regenerate the tables and plots under docs/results/ (issue 7).
+    Experiments(experiments::ExperimentsArgs),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Plant(args) => plant::cli::run(args),
         Command::Controller(args) => controller::cli::run(args),
         Command::Recorder(args) => recorder::cli::run(args),
+        Command::Experiments(args) => experiments::run(args),
     };
     match outcome {
         Ok(code) => code,

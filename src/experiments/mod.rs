@@ -1,0 +1,166 @@
+//! `experiments`: regenerates every table and plot under `docs/results/`.
+//!
+//! Issue 7: a reader chooses a controller from pictures and tables, so one
+//! command must rebuild all of them from the code. The command runs `k_aux`
+//! and the MPC (`N_c = 1, 2, 3`) from the fixed initial states of
+//! [`states::ALL`] under no disturbance, constant `±d_max` and a seeded
+//! random one, through the same closed loop as `sim` ([`trace`]), and writes
+//! markdown tables ([`table`]), SVG plots ([`plots`]) and the adversary
+//! study ([`adversary`]). MPC rows appear as soon as the controller can
+//! build the MPC policy; until then they are listed as unavailable.
+
+pub mod adversary;
+pub mod plots;
+pub mod runs;
+pub mod states;
+pub mod table;
+pub mod trace;
+mod write;
+
+use crate::exit::bad_input;
+use crate::sim::build_model;
+use clap::Args;
+use runs::{PolicyLabel, Run};
+use shared::disturbance::DisturbanceSpec;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Flags of `experiments`.
+#[derive(Debug, Clone, Args)]
+pub struct ExperimentsArgs {
+    /// Output directory (created if missing; files in it are overwritten).
+    #[arg(long, default_value = "docs/results")]
+    pub out: PathBuf,
+    /// Reduced run: three states, two disturbances, shorter t-max.
+    #[arg(long)]
+    pub quick: bool,
+    /// Stop each run after this many seconds if Θ is not reached.
+    #[arg(long)]
+    pub t_max: Option<f64>,
+    /// Skip the adversary-strength study.
+    #[arg(long)]
+    pub no_adversary_study: bool,
+}
+
+/// The seed of the random disturbance.
+pub const RANDOM_SEED: u64 = 7;
+
+/// `t-max` of the full run, seconds.
+pub const FULL_T_MAX_S: f64 = 20.0;
+/// `t-max` of `--quick`, seconds.
+pub const QUICK_T_MAX_S: f64 = 10.0;
+
+/// The plan of the full run (`quick = false`) or of `--quick`.
+pub fn default_plan(quick: bool, t_max_s: Option<f64>) -> anyhow::Result<runs::Plan> {
+    let model = build_model("corrected", None)?;
+    let d_max = model.params().d_max;
+    let states = if quick {
+        states::QUICK
+            .iter()
+            .filter_map(|name| states::by_name(name))
+            .collect()
+    } else {
+        states::ALL.to_vec()
+    };
+    let disturbances = if quick {
+        vec![
+            DisturbanceSpec::None,
+            DisturbanceSpec::Const { value: -d_max },
+        ]
+    } else {
+        vec![
+            DisturbanceSpec::None,
+            DisturbanceSpec::Const { value: d_max },
+            DisturbanceSpec::Const { value: -d_max },
+            DisturbanceSpec::Random { seed: RANDOM_SEED },
+        ]
+    };
+    Ok(runs::Plan {
+        model,
+        states,
+        disturbances,
+        policies: PolicyLabel::STANDARD.to_vec(),
+        t_max_s: t_max_s.unwrap_or(if quick { QUICK_T_MAX_S } else { FULL_T_MAX_S }),
+    })
+}
+
+/// What a finished experiment wrote.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Every run, in plan order.
+    pub runs: Vec<Run>,
+    /// Policies that could not be built (skipped).
+    pub missing: Vec<PolicyLabel>,
+    /// Files written, relative to the output directory.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs `plan` and writes everything into `out`.
+pub fn run_plan(plan: &runs::Plan, out: &Path, adversary_study: bool) -> anyhow::Result<Outcome> {
+    let (available, missing) = runs::available_policies(plan.model, &plan.policies)?;
+    for policy in &missing {
+        eprintln!("note: {policy} is not available in this build; its rows are skipped");
+    }
+    let runs = runs::execute(plan, &available)?;
+    let study = if adversary_study {
+        adversary::study(plan)?
+    } else {
+        None
+    };
+    let files = write::all(out, plan, &available, &missing, &runs, study.as_ref())?;
+    Ok(Outcome {
+        runs,
+        missing,
+        files,
+    })
+}
+
+/// Runs `experiments`.
+pub fn run(args: ExperimentsArgs) -> anyhow::Result<ExitCode> {
+    if let Some(t_max) = args.t_max {
+        if !(t_max.is_finite() && t_max > 0.0) {
+            return Err(bad_input(format!(
+                "--t-max {t_max}: must be a positive number of seconds"
+            )));
+        }
+    }
+    let plan = default_plan(args.quick, args.t_max)?;
+    let outcome = run_plan(&plan, &args.out, !args.no_adversary_study)?;
+    print_summary(&plan, &outcome, &args.out);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_summary(plan: &runs::Plan, outcome: &Outcome, out: &Path) {
+    let reached = outcome
+        .runs
+        .iter()
+        .filter(|r| r.trace.report.reached)
+        .count();
+    println!(
+        "{} runs ({} states × {} disturbances × {} policies), {reached} reached Θ",
+        outcome.runs.len(),
+        plan.states.len(),
+        plan.disturbances.len(),
+        outcome.runs.len() / (plan.states.len() * plan.disturbances.len()).max(1)
+    );
+    let disturbance = DisturbanceSpec::None.to_string();
+    let policies: Vec<PolicyLabel> = plan
+        .policies
+        .iter()
+        .copied()
+        .filter(|p| !outcome.missing.contains(p))
+        .collect();
+    print!(
+        "{}",
+        table::aggregate_table(&policies, &[disturbance], &outcome.runs)
+    );
+    if !outcome.missing.is_empty() {
+        let names: Vec<String> = outcome.missing.iter().map(|p| p.to_string()).collect();
+        println!("skipped (not available): {}", names.join(", "));
+    }
+    println!(
+        "wrote {} files under {}",
+        outcome.files.len(),
+        out.display()
+    );
+}

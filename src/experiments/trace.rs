@@ -1,0 +1,181 @@
+//! A closed loop that keeps a per-step trace.
+//!
+//! [`crate::sim::simulate`] only returns the summary; the plots need every
+//! sample (state, control, disturbance, value). Rather than changing `sim`,
+//! this module runs the same loop — same [`Simulator`], same [`Policy`],
+//! same stopping rules, same order of floating-point operations — and
+//! derives the [`SimReport`] from the trace. A test
+//! (`tests/experiments_trace.rs`) checks that the report equals `simulate`'s
+//! for the same inputs, so every table row is a `sim --json` result.
+
+use crate::sim::{SimReport, SolveTimes};
+use anyhow::Context;
+use controller::policy::{Policy, PolicyConfig, PolicyKind, SolveSummary};
+use plant::simulator::Simulator;
+use shared::disturbance::DisturbanceSpec;
+use shared::model::BangBangDesign;
+use shared::unicycle::geometry::planar_radius;
+use shared::unicycle::{Unicycle, UnicycleState};
+
+/// Tolerance of the Lemma 4.4 check, relative to `V` (as in `sim`).
+const VALUE_INCREASE_TOLERANCE: f64 = 1e-9;
+
+/// One sampling interval `[t_k, t_k + δ)` of a closed-loop run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceStep {
+    /// `t_k`, seconds.
+    pub t_s: f64,
+    /// The sampled state `x(t_k)` the policy saw.
+    pub x: [f64; 3],
+    /// The control held over the interval.
+    pub u: [f64; 2],
+    /// The disturbance the plant applied over the interval.
+    pub d: f64,
+    /// `∫ L` over the interval.
+    pub running_cost: f64,
+    /// The solve behind the control (MPC only).
+    pub solve: Option<SolveSummary>,
+}
+
+/// A closed-loop run: every interval, the final sample and the summary.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// The intervals, in order.
+    pub steps: Vec<TraceStep>,
+    /// The last sample `x(t_K)` (in `Θ` if reached).
+    pub x_final: [f64; 3],
+    /// Time of the last sample, seconds.
+    pub t_final_s: f64,
+    /// The summary, equal to `sim::simulate`'s for the same inputs.
+    pub report: SimReport,
+}
+
+impl Trace {
+    /// The sampled states, including the final one.
+    pub fn states(&self) -> impl Iterator<Item = (f64, [f64; 3])> + '_ {
+        self.steps
+            .iter()
+            .map(|step| (step.t_s, step.x))
+            .chain(std::iter::once((self.t_final_s, self.x_final)))
+    }
+
+    /// The solves, in order.
+    pub fn solves(&self) -> impl Iterator<Item = (f64, &SolveSummary)> + '_ {
+        self.steps
+            .iter()
+            .filter_map(|step| step.solve.as_ref().map(|solve| (step.t_s, solve)))
+    }
+}
+
+/// Runs the closed loop of `sim` and keeps the trace.
+pub fn run_traced(
+    model: Unicycle,
+    x0: UnicycleState,
+    config: PolicyConfig,
+    disturbance: DisturbanceSpec,
+    t_max_s: f64,
+) -> anyhow::Result<Trace> {
+    let mut policy = Policy::new(model, config).context("building the policy")?;
+    let mut plant = Simulator::new(model, disturbance, x0);
+    let delta = model.params().delta;
+    let max_steps = (t_max_s / delta).ceil() as u64;
+    let mut steps = Vec::with_capacity(max_steps.min(4096) as usize);
+    let mut max_radius = planar_radius(x0[0], x0[1]);
+    let mut left_x = false;
+    let mut reached = false;
+    while plant.interval() < max_steps {
+        let x = *plant.state();
+        if model.in_target(&x) {
+            reached = true;
+            break;
+        }
+        let t_s = plant.time_s();
+        let decision = policy
+            .decide(&x)
+            .with_context(|| format!("deciding at t = {t_s:.4} s"))?;
+        let record = plant.advance(&decision.control);
+        steps.push(TraceStep {
+            t_s,
+            x: [x[0], x[1], x[2]],
+            u: [decision.control[0], decision.control[1]],
+            d: record.disturbance,
+            running_cost: record.running_cost,
+            solve: decision.solve,
+        });
+        let x = plant.state();
+        max_radius = max_radius.max(planar_radius(x[0], x[1]));
+        if !record.stayed_in_state_constraint {
+            left_x = true;
+            break;
+        }
+    }
+    if !reached && model.in_target(plant.state()) && !left_x {
+        reached = true;
+    }
+    let x = *plant.state();
+    // Summed in interval order, exactly as `simulate` accumulates it.
+    let cost = steps.iter().fold(0.0, |sum, step| sum + step.running_cost);
+    let solves: Vec<&SolveSummary> = steps.iter().filter_map(|s| s.solve.as_ref()).collect();
+    let is_mpc = config.kind == PolicyKind::Mpc;
+    let report = SimReport {
+        reached,
+        t_reach_s: reached.then(|| plant.time_s()),
+        cost,
+        max_radius,
+        steps: plant.interval(),
+        x_final: [x[0], x[1], x[2]],
+        left_x,
+        policy: config.kind,
+        nc: is_mpc.then_some(config.control_steps),
+        formulas: model.params().formulas,
+        delta_s: delta,
+        disturbance: disturbance.to_string(),
+        solve_us: if is_mpc { solve_times(&solves) } else { None },
+        value_increases: is_mpc.then(|| count_value_increases(&solves, &steps)),
+        worse_than_kaux: is_mpc.then(|| {
+            solves
+                .iter()
+                .filter(|s| s.value > s.value_kaux * (1.0 + 1e-12) + 1e-12)
+                .count() as u64
+        }),
+        v0: solves.first().map(|s| s.value),
+        v0_kaux: solves.first().map(|s| s.value_kaux),
+    };
+    Ok(Trace {
+        steps,
+        x_final: report.x_final,
+        t_final_s: plant.time_s(),
+        report,
+    })
+}
+
+/// Mean and percentiles of the solve times (the rule of `sim`).
+fn solve_times(solves: &[&SolveSummary]) -> Option<SolveTimes> {
+    if solves.is_empty() {
+        return None;
+    }
+    let mut times: Vec<f64> = solves.iter().map(|s| s.solve_time_us).collect();
+    times.sort_by(f64::total_cmp);
+    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    Some(SolveTimes {
+        mean: times.iter().sum::<f64>() / times.len() as f64,
+        p50: at(0.5),
+        p99: at(0.99),
+        max: at(1.0),
+    })
+}
+
+/// Lemma 4.4 violations: `V(t_{i+1}) > V(t_i) − ∫_{t_i}^{t_{i+1}} L` (the rule
+/// of `sim`; every MPC interval has a solve, so solves and intervals pair up).
+fn count_value_increases(solves: &[&SolveSummary], steps: &[TraceStep]) -> u64 {
+    solves
+        .windows(2)
+        .zip(steps)
+        .filter(|(pair, step)| {
+            let (before, after) = (pair[0].value, pair[1].value);
+            before.is_finite()
+                && after
+                    > before - step.running_cost + VALUE_INCREASE_TOLERANCE * before.abs().max(1.0)
+        })
+        .count() as u64
+}

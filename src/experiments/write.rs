@@ -1,0 +1,207 @@
+//! Writes the tables, plots, JSON and index under the output directory.
+
+use super::adversary::{self, Study};
+use super::plots;
+use super::runs::{Plan, PolicyLabel, Run};
+use super::table;
+use anyhow::Context;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// States whose time series and value plots are drawn.
+const DETAIL_STATES: [&str; 3] = ["q2-rim-facing-in", "x-rim-facing-out", "q2-heading-pi"];
+
+/// One run in `results.json`.
+#[derive(Serialize)]
+struct JsonRun<'a> {
+    state: &'a str,
+    x0: [f64; 3],
+    policy: String,
+    sim_command: String,
+    wall_s: f64,
+    report: &'a crate::sim::SimReport,
+}
+
+/// The `sim` command line that reproduces a run.
+pub fn sim_command(run: &Run) -> String {
+    format!(
+        "minmax-mpc sim --json --x0={},{},{} {} --disturbance {} --t-max {}",
+        run.state.x,
+        run.state.y,
+        run.state.theta,
+        run.policy.sim_flags(),
+        run.trace.report.disturbance,
+        run.t_max_s,
+    )
+}
+
+fn save(out: &Path, name: &str, text: &str, files: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+    let path = out.join(name);
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    files.push(PathBuf::from(name));
+    Ok(())
+}
+
+/// Writes everything; returns the files written (relative to `out`).
+pub fn all(
+    out: &Path,
+    plan: &Plan,
+    policies: &[PolicyLabel],
+    missing: &[PolicyLabel],
+    runs: &[Run],
+    study: Option<&Study>,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let plots_dir = out.join("plots");
+    std::fs::create_dir_all(&plots_dir)
+        .with_context(|| format!("creating {}", plots_dir.display()))?;
+    let mut files = Vec::new();
+    let disturbances: Vec<String> = plan.disturbances.iter().map(|d| d.to_string()).collect();
+
+    for policy in policies {
+        let text = format!(
+            "# {policy}\n\nReproduce a row with `minmax-mpc sim --json --x0=X,Y,THETA {} --disturbance D --t-max {}`\n(initial states: [README.md](README.md)).\n\n{}",
+            policy.sim_flags(),
+            plan.t_max_s,
+            table::policy_table(*policy, runs)
+        );
+        save(
+            out,
+            &format!("table-{}.md", policy.slug()),
+            &text,
+            &mut files,
+        )?;
+    }
+
+    let mut summary = String::from("# Summary\n\n## k_aux vs MPC, per disturbance\n\n");
+    summary.push_str(&table::aggregate_table(policies, &disturbances, runs));
+    for disturbance in &disturbances {
+        let _ = write!(
+            summary,
+            "\n## Time to Θ and cost per state, disturbance {disturbance}\n\n{}",
+            table::comparison_table(policies, disturbance, runs)
+        );
+    }
+    save(out, "summary.md", &summary, &mut files)?;
+
+    if let Some(study) = study {
+        let text = format!(
+            "# Adversary strength: default vs strong (MPC Nc = {})\n\n{}\n{}",
+            study.nc,
+            STUDY_NOTE,
+            adversary::markdown_table(study)
+        );
+        save(out, "adversary.md", &text, &mut files)?;
+    }
+
+    let json: Vec<JsonRun> = runs
+        .iter()
+        .map(|run| JsonRun {
+            state: run.state.name,
+            x0: [run.state.x, run.state.y, run.state.theta],
+            policy: run.policy.to_string(),
+            sim_command: sim_command(run),
+            wall_s: run.wall_s,
+            report: &run.trace.report,
+        })
+        .collect();
+    save(
+        out,
+        "results.json",
+        &serde_json::to_string_pretty(&json)?,
+        &mut files,
+    )?;
+
+    let params = plan.model.params();
+    for disturbance in &disturbances {
+        let name = format!("plots/plane-{}.svg", file_safe(disturbance));
+        plots::plane::draw(&out.join(&name), params, disturbance, policies, runs)?;
+        files.push(PathBuf::from(name));
+    }
+    let first = &disturbances[0];
+    for state in DETAIL_STATES
+        .iter()
+        .filter(|s| runs.iter().any(|r| r.state.name == **s))
+    {
+        for disturbance in [first, disturbances.last().unwrap_or(first)] {
+            let name = format!("plots/series-{state}-{}.svg", file_safe(disturbance));
+            if files.contains(&PathBuf::from(&name)) {
+                continue;
+            }
+            plots::series::draw_state_and_control(
+                &out.join(&name),
+                state,
+                disturbance,
+                policies,
+                runs,
+            )?;
+            files.push(PathBuf::from(name));
+            let name = format!("plots/value-{state}-{}.svg", file_safe(disturbance));
+            if plots::series::draw_value(&out.join(&name), state, disturbance, runs)? {
+                files.push(PathBuf::from(name));
+            }
+        }
+    }
+    let name = "plots/solve-times.svg";
+    if plots::series::draw_solve_times(&out.join(name), policies, runs)? {
+        files.push(PathBuf::from(name));
+    }
+
+    let index = index(plan, policies, missing, &files);
+    save(out, "README.md", &index, &mut files)?;
+    Ok(files)
+}
+
+const STUDY_NOTE: &str = "Along the closed loop of the MPC with the default adversary, every sampled state is also solved \
+with the strong adversary. `V underestimated`: samples where `V_strong > V_default` (the strong adversary found a worse \
+disturbance); the relative gap `(V_strong − V_default)/V_strong` is a lower bound on how much the default adversary \
+underestimates the worst-case cost of the strategy it chose. `control differs`: samples where the two MPCs would apply \
+different controls.\n";
+
+/// `const:-0.2` → `const_-0.2`.
+pub fn file_safe(text: &str) -> String {
+    text.replace(':', "_")
+}
+
+fn index(
+    plan: &Plan,
+    policies: &[PolicyLabel],
+    missing: &[PolicyLabel],
+    files: &[PathBuf],
+) -> String {
+    let p = plan.model.params();
+    let mut text = String::from("# Results\n\nGenerated by `minmax-mpc experiments` (see `src/experiments/`); do not edit by hand.\n\n");
+    let _ = writeln!(
+        text,
+        "Parameters (paper, Section VI, corrected formulas): d_max = {}, R = {}, ε0 = {}, ε1 = {}, ε2 = {}, δ = {:.6} s, T_p = {:.6} s, t-max = {} s.\n",
+        p.d_max, p.radius, p.eps0, p.eps1, p.eps2, p.delta, p.prediction_horizon, plan.t_max_s
+    );
+    let names: Vec<String> = policies.iter().map(|p| p.to_string()).collect();
+    let _ = writeln!(text, "Policies: {}.", names.join(", "));
+    if !missing.is_empty() {
+        let names: Vec<String> = missing.iter().map(|p| p.to_string()).collect();
+        let _ = writeln!(
+            text,
+            "Not available in the build that generated these files: {}.",
+            names.join(", ")
+        );
+    }
+    let ds: Vec<String> = plan.disturbances.iter().map(|d| format!("`{d}`")).collect();
+    let _ = writeln!(text, "Disturbances: {}.\n\n## Initial states\n\n| name | x | y | θ | why |\n|---|---|---|---|---|", ds.join(", "));
+    for s in &plan.states {
+        let _ = writeln!(
+            text,
+            "| {} | {} | {} | {} | {} |",
+            s.name, s.x, s.y, s.theta, s.why
+        );
+    }
+    text.push_str("\n## Files\n\n");
+    for file in files {
+        let f = file.display();
+        let _ = writeln!(text, "- [{f}]({f})");
+    }
+    text.push_str(
+        "\nRegenerate: `cargo run --release -- experiments` (or `--quick` for a reduced run).\n",
+    );
+    text
+}
