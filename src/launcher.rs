@@ -1,12 +1,338 @@
-//! The three-process demo. Not yet implemented.
+//! `run`: the three-process demo (the default command).
+//!
+//! Resolves the scenario (defaults < `--config` < flags), writes it into
+//! the run directory `<output-dir>/<run-id>/`, then starts this executable
+//! three times — recorder first (so it sees every sample), controller,
+//! then plant (or waits for an external plant) — watches the run's services
+//! for progress, and when the plant publishes its final sample (Θ reached,
+//! X left or t-max) shuts down in order: the plant exits after its stop
+//! answer, then the controller and the recorder get SIGTERM. The summary
+//! names the MCAP file. Exit code: 0 Θ reached, 3 not reached, 4 left X,
+//! 1 a process failed or the run was interrupted, 2 bad input.
 
-use clap::Args;
+mod args;
+mod children;
+mod progress;
 
-/// Flags of `run`.
-#[derive(Debug, Clone, Args)]
-pub struct RunArgs {}
+pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};
+
+use crate::exit;
+use anyhow::Context;
+use children::ChildProcess;
+use progress::Progress;
+use serde::Serialize;
+use shared::contract::ports::{create_node, port_counts, sleep, termination_requested};
+use shared::contract::{state_flags, ServiceNames, StateSample, STATE_QOS};
+use shared::scenario::{PlantSource, Scenario};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// How long the launcher waits for the recorder to subscribe.
+const RECORDER_START_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The files of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFiles {
+    /// `<output-dir>/<run-id>/`.
+    pub dir: PathBuf,
+    /// The resolved scenario.
+    pub scenario: PathBuf,
+    /// The recording.
+    pub mcap: PathBuf,
+    /// The plant's statistics (simulator only).
+    pub plant_stats: PathBuf,
+}
+
+impl RunFiles {
+    fn new(output_dir: &Path, run_id: &str) -> Self {
+        let dir = output_dir.join(run_id);
+        Self {
+            scenario: dir.join("scenario.toml"),
+            mcap: dir.join(format!("{run_id}.mcap")),
+            plant_stats: dir.join("plant-stats.json"),
+            dir,
+        }
+    }
+}
+
+/// The `--json` summary of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// Run id.
+    pub run_id: String,
+    /// Θ reached.
+    pub reached: bool,
+    /// The state left X.
+    pub left_x: bool,
+    /// Time of the final sample, seconds.
+    pub t_final_s: Option<f64>,
+    /// Sequence number of the final sample.
+    pub final_sequence: Option<u64>,
+    /// Final state.
+    pub x_final: Option<Vec<f64>>,
+    /// Process ids `[recorder, controller, plant]` (plant 0 if external).
+    pub pids: [u32; 3],
+    /// Exit codes `[recorder, controller, plant]` (None: killed or external).
+    pub exit_codes: [Option<i32>; 3],
+    /// Warning and error events seen, by code name.
+    pub warnings: Vec<&'static str>,
+    /// The run's files.
+    pub files: RunFiles,
+    /// The MCAP file exists.
+    pub recorded: bool,
+    /// The plant's statistics, if it wrote them.
+    pub plant_stats: Option<serde_json::Value>,
+}
 
 /// Runs the demo.
-pub fn run(_args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("the three-process demo is not implemented yet; use `minmax-mpc sim`")
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let scenario = resolve(&args)?;
+    let names = ServiceNames::new(&scenario.run_id)
+        .map_err(|e| exit::bad_input(format!("--run-id: {e}")))?;
+    let files = RunFiles::new(&args.output_dir, &scenario.run_id);
+    std::fs::create_dir_all(&files.dir)
+        .with_context(|| format!("creating the run directory {}", files.dir.display()))?;
+    std::fs::write(&files.scenario, scenario.to_toml_string())
+        .with_context(|| format!("writing {}", files.scenario.display()))?;
+
+    let node = create_node("launcher")?;
+    let common = |role: &str| -> Vec<String> {
+        let mut v = vec![role.to_string(), "--run-id".into(), scenario.run_id.clone()];
+        v.extend(["--scenario".into(), path_arg(&files.scenario)]);
+        v
+    };
+    let mut recorder_args = vec!["recorder".to_string(), "record".into()];
+    recorder_args.extend(["--run-id".into(), scenario.run_id.clone()]);
+    recorder_args.extend(["--output".into(), path_arg(&files.mcap)]);
+    recorder_args.extend(["--scenario".into(), path_arg(&files.scenario)]);
+    let mut recorder = ChildProcess::spawn("recorder", &recorder_args)?;
+    wait_for_recorder(&node, &names, &mut recorder)?;
+
+    let params = scenario.params();
+    let mut progress = Progress::open(&node, &names, params, args.quiet || args.json)?;
+    let mut controller = ChildProcess::spawn("controller", &common("controller"))?;
+    let mut plant = match scenario.plant {
+        PlantSource::Sim => {
+            let mut plant_args = common("plant");
+            plant_args.extend(["--stats".into(), path_arg(&files.plant_stats)]);
+            Some(ChildProcess::spawn("plant", &plant_args)?)
+        }
+        PlantSource::External => {
+            if !args.json {
+                println!(
+                    "waiting for an external plant on {} (run id {})",
+                    names.state, scenario.run_id
+                );
+            }
+            None
+        }
+    };
+    if !args.json && !args.quiet {
+        println!(
+            "run {}: {:?} mode, policy {:?}, x0 = {:?}, disturbance {}, t-max {} s",
+            scenario.run_id,
+            scenario.mode,
+            scenario.policy,
+            scenario.x0,
+            scenario.disturbance,
+            scenario.t_max
+        );
+    }
+
+    let outcome = watch(
+        &node,
+        &scenario,
+        &mut progress,
+        &mut controller,
+        plant.as_mut(),
+    )?;
+
+    // Shutdown order: the plant has had its stop answer and exits by itself;
+    // then the controller, then the recorder (so it records everything).
+    let plant_status = plant.as_mut().map(|p| {
+        if p.wait_for_exit(Duration::from_secs(3)).is_none() {
+            p.stop(Duration::from_secs(3)).0
+        } else {
+            p.poll()
+        }
+    });
+    let (controller_status, _) = controller.stop(Duration::from_secs(5));
+    // Drain what arrived during shutdown.
+    let _ = progress.step(Duration::ZERO);
+    let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+
+    let last = progress.last_sample;
+    let summary = RunSummary {
+        run_id: scenario.run_id.clone(),
+        reached: last.is_some_and(|s| s.has(state_flags::IN_TARGET)),
+        left_x: last.is_some_and(|s| s.has(state_flags::LEFT_X)),
+        t_final_s: last.map(|s| s.time_s),
+        final_sequence: last.map(|s| s.sequence),
+        x_final: last.map(|s| s.state().to_vec()),
+        pids: [
+            recorder.pid(),
+            controller.pid(),
+            plant.as_ref().map_or(0, |p| p.pid()),
+        ],
+        exit_codes: [
+            recorder_status.and_then(|s| s.code()),
+            controller_status.and_then(|s| s.code()),
+            plant_status.flatten().and_then(|s| s.code()),
+        ],
+        warnings: progress.event_names.clone(),
+        recorded: files.mcap.exists(),
+        plant_stats: std::fs::read_to_string(&files.plant_stats)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok()),
+        files,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        print_summary(&summary, &outcome);
+    }
+    Ok(ExitCode::from(match outcome {
+        Watched::Finished if summary.reached => exit::SUCCESS,
+        Watched::Finished if summary.left_x => exit::LEFT_X,
+        Watched::Finished => exit::NOT_REACHED,
+        Watched::Interrupted | Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
+    }))
+}
+
+fn path_arg(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Waits until the recorder subscribes to the state service (so it misses
+/// no sample). A recorder that exits or never subscribes is reported and
+/// the run goes on without a recording.
+fn wait_for_recorder(
+    node: &shared::contract::ports::IpcNode,
+    names: &ServiceNames,
+    recorder: &mut ChildProcess,
+) -> anyhow::Result<()> {
+    let start = Instant::now();
+    loop {
+        let (subscribers, _) = port_counts::<StateSample>(node, &names.state, &STATE_QOS)?;
+        if subscribers > 0 {
+            return Ok(());
+        }
+        if let Some(status) = recorder.poll() {
+            eprintln!("warning: the recorder exited ({status}) before subscribing; continuing without a recording");
+            return Ok(());
+        }
+        if start.elapsed() > RECORDER_START_TIMEOUT {
+            eprintln!("warning: the recorder did not subscribe within {RECORDER_START_TIMEOUT:?}; continuing");
+            return Ok(());
+        }
+        if !sleep(node, Duration::from_millis(10)) {
+            anyhow::bail!("interrupted while waiting for the recorder");
+        }
+    }
+}
+
+/// How watching a run ended.
+#[derive(Debug, Clone, PartialEq)]
+enum Watched {
+    /// The plant published its final sample.
+    Finished,
+    /// SIGINT/SIGTERM to the launcher.
+    Interrupted,
+    /// A child exited before the end.
+    ChildFailed(String),
+    /// No final sample within the wall-clock limit.
+    TimedOut,
+}
+
+fn watch(
+    node: &shared::contract::ports::IpcNode,
+    scenario: &Scenario,
+    progress: &mut Progress,
+    controller: &mut ChildProcess,
+    mut plant: Option<&mut ChildProcess>,
+) -> anyhow::Result<Watched> {
+    let wall_limit = Duration::from_secs_f64(match scenario.mode {
+        shared::scenario::ClockMode::Realtime => scenario.t_max + 15.0,
+        shared::scenario::ClockMode::Lockstep => (scenario.t_max * 20.0).max(120.0),
+    });
+    let start = Instant::now();
+    loop {
+        if progress.step(Duration::from_millis(100))? {
+            return Ok(Watched::Finished);
+        }
+        if termination_requested(node) {
+            return Ok(Watched::Interrupted);
+        }
+        if let Some(status) = controller.poll() {
+            return Ok(Watched::ChildFailed(format!(
+                "controller exited early ({status})"
+            )));
+        }
+        if let Some(plant) = plant.as_deref_mut() {
+            if let Some(status) = plant.poll() {
+                // The final sample may still be in flight: one last drain.
+                if progress.step(Duration::from_millis(50))? {
+                    return Ok(Watched::Finished);
+                }
+                return Ok(Watched::ChildFailed(format!(
+                    "plant exited early ({status})"
+                )));
+            }
+        }
+        if start.elapsed() > wall_limit {
+            return Ok(Watched::TimedOut);
+        }
+    }
+}
+
+fn print_summary(summary: &RunSummary, outcome: &Watched) {
+    println!();
+    match outcome {
+        Watched::Finished if summary.reached => println!(
+            "reached Θ at t = {:.3} s (sample {})",
+            summary.t_final_s.unwrap_or(f64::NAN),
+            summary.final_sequence.unwrap_or(0)
+        ),
+        Watched::Finished if summary.left_x => println!("the state LEFT X"),
+        Watched::Finished => println!("did not reach Θ by t-max"),
+        Watched::Interrupted => println!("interrupted"),
+        Watched::ChildFailed(why) => println!("failed: {why}"),
+        Watched::TimedOut => println!("failed: no final sample within the wall-clock limit"),
+    }
+    if let Some(x) = &summary.x_final {
+        println!("final state = {x:.4?}");
+    }
+    if let Some(stats) = &summary.plant_stats {
+        let get = |k: &str| stats.get(k).cloned().unwrap_or_default();
+        println!(
+            "plant: {} samples, overruns {}, watchdog trips {}, rejected commands {}, cost ∫L = {}",
+            get("samples"),
+            get("overruns"),
+            get("watchdog_trips"),
+            get("rejected_commands"),
+            get("cost")
+        );
+        if let Some(ipc) = stats.get("ipc_latency_us").filter(|v| !v.is_null()) {
+            println!(
+                "state→command latency without compute, µs: p50 {} p99 {} max {}",
+                ipc["p50"], ipc["p99"], ipc["max"]
+            );
+        }
+    }
+    println!(
+        "processes: recorder {} controller {} plant {}; warnings {}",
+        summary.pids[0],
+        summary.pids[1],
+        summary.pids[2],
+        summary.warnings.len()
+    );
+    if summary.recorded {
+        println!("recording: {}", summary.files.mcap.display());
+    } else {
+        println!(
+            "no recording was written (expected {})",
+            summary.files.mcap.display()
+        );
+    }
 }

@@ -1,12 +1,56 @@
-//! The `controller` process (iceoryx2). Not yet implemented.
+//! The `controller` process: `minmax-mpc controller --run-id ID [--scenario FILE]`.
+//!
+//! Builds the policy the scenario names, opens the run's services and
+//! answers samples until SIGINT/SIGTERM (see [`crate::node`]).
 
+use crate::node::{Controller, ControllerPorts};
+use crate::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
+use anyhow::Context;
 use clap::Args;
+use shared::contract::ports::create_node;
+use shared::contract::ServiceNames;
+use shared::scenario::{BadInput, Scenario, ScenarioAdversary, ScenarioPolicy};
+use shared::unicycle::Unicycle;
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// Command-line arguments of the `controller` process.
 #[derive(Debug, Clone, Args)]
-pub struct ControllerArgs {}
+pub struct ControllerArgs {
+    /// Run id: the service prefix `mmpc/<run-id>/`.
+    #[arg(long)]
+    pub run_id: String,
+    /// The run scenario (TOML); defaults when absent.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+}
+
+/// The policy configuration a scenario names.
+pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
+    PolicyConfig {
+        kind: match scenario.policy {
+            ScenarioPolicy::Kaux => PolicyKind::Kaux,
+            ScenarioPolicy::Mpc => PolicyKind::Mpc,
+        },
+        control_steps: scenario.nc,
+        adversary: match scenario.adversary {
+            ScenarioAdversary::Default => AdversaryKind::Default,
+            ScenarioAdversary::Strong => AdversaryKind::Strong,
+        },
+    }
+}
 
 /// Runs the `controller` process.
-pub fn run(_args: ControllerArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("the controller process is not implemented yet")
+pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
+    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
+    let policy = Policy::new(model, policy_config(&scenario))
+        .map_err(|e| BadInput(format!("policy: {e}")))?;
+    let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
+    let node = create_node("controller")?;
+    let ports =
+        ControllerPorts::open(&node, &names).context("opening the controller's services")?;
+    let mut controller = Controller::new(&node, ports, policy, model);
+    controller.run()?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,12 +1,98 @@
-//! The `plant` process (iceoryx2). Not yet implemented.
+//! The `plant` process: `minmax-mpc plant --run-id ID [--scenario FILE]`.
+//!
+//! Reads the run scenario (the launcher writes the resolved one into the run
+//! directory), opens the run's services and runs the simulator in the
+//! scenario's clock mode. Exit code: 0 Θ reached, 3 time limit or stopped
+//! by a signal, 4 left X, 2 bad input, 1 failure.
 
+use crate::process::{lockstep, realtime, Plant, PlantPorts, PlantSettings};
+use crate::simulator::Simulator;
+use crate::stats::Outcome;
+use anyhow::Context;
 use clap::Args;
+use shared::contract::ports::create_node;
+use shared::contract::ServiceNames;
+use shared::scenario::{BadInput, ClockMode, Scenario};
+use shared::unicycle::Unicycle;
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// Command-line arguments of the `plant` process.
 #[derive(Debug, Clone, Args)]
-pub struct PlantArgs {}
+pub struct PlantArgs {
+    /// Run id: the service prefix `mmpc/<run-id>/`.
+    #[arg(long)]
+    pub run_id: String,
+    /// The run scenario (TOML); defaults when absent.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Override the scenario's clock mode.
+    #[arg(long, value_parser = parse_mode)]
+    pub mode: Option<ClockMode>,
+    /// Write the run statistics (outcome, overruns, latencies) as JSON here.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// Include every IPC latency in the statistics file.
+    #[arg(long)]
+    pub stats_raw: bool,
+}
+
+fn parse_mode(text: &str) -> Result<ClockMode, String> {
+    match text {
+        "realtime" => Ok(ClockMode::Realtime),
+        "lockstep" => Ok(ClockMode::Lockstep),
+        other => Err(format!("'{other}': expected realtime or lockstep")),
+    }
+}
 
 /// Runs the `plant` process.
-pub fn run(_args: PlantArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("the plant process is not implemented yet")
+pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
+    let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    if let Some(mode) = args.mode {
+        scenario.mode = mode;
+    }
+    let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
+    let disturbance = scenario
+        .disturbance_spec()
+        .map_err(|e| BadInput(e.to_string()))?;
+    let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
+    let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
+    let delta = model.params().delta;
+
+    let node = create_node("plant")?;
+    let ports = PlantPorts::open(&node, &names).context("opening the plant's services")?;
+    let settings = PlantSettings {
+        max_steps: (scenario.t_max / delta).ceil() as u64,
+        watchdog_timeout_s: scenario.watchdog_timeout_s(),
+        raw_latencies: args.stats_raw,
+    };
+    let lockstep = scenario.mode == ClockMode::Lockstep;
+    let mut plant = Plant::new(
+        &node,
+        ports,
+        Simulator::new(model, disturbance, x0),
+        settings,
+        lockstep,
+    );
+    plant.event(
+        shared::contract::EventLevel::Info,
+        shared::contract::EventCode::Started,
+        &format!("plant started ({:?}, δ = {delta:.6} s)", scenario.mode),
+    );
+    if lockstep {
+        lockstep::run(&mut plant)?;
+    } else {
+        realtime::run(&mut plant)?;
+    }
+    let stats = plant.finish();
+    if let Some(path) = &args.stats {
+        let text = serde_json::to_string_pretty(&stats)?;
+        std::fs::write(path, text)
+            .with_context(|| format!("writing the plant statistics to {}", path.display()))?;
+    }
+    Ok(ExitCode::from(match stats.outcome {
+        Outcome::Reached => 0,
+        Outcome::LeftX => 4,
+        Outcome::TimeLimit | Outcome::Interrupted => 3,
+    }))
 }

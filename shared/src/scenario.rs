@@ -143,6 +143,12 @@ pub struct ScenarioInvalid {
     pub reason: String,
 }
 
+/// Bad input to a process (a flag or scenario value): the message names the
+/// flag or key and the value. The binary maps it to exit code 2.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
 /// A scenario file cannot be loaded.
 #[derive(Debug, Error)]
 pub enum ScenarioLoadError {
@@ -209,6 +215,24 @@ impl Scenario {
                 origin: origin.to_string(),
                 source,
             })?;
+        Ok(scenario)
+    }
+
+    /// The scenario of a process: the file at `path` if given, else the
+    /// defaults, with `run_id` replacing the file's. All errors are
+    /// [`BadInput`] naming the file, key and value.
+    pub fn for_process(path: Option<&Path>, run_id: &str) -> Result<Self, BadInput> {
+        let mut scenario = match path {
+            Some(path) => Self::load(path).map_err(|e| BadInput(e.to_string()))?,
+            None => Self::default(),
+        };
+        scenario.run_id = run_id.to_string();
+        if run_id.is_empty() {
+            return Err(BadInput("--run-id '': a run id is required".to_string()));
+        }
+        scenario
+            .validate()
+            .map_err(|e| BadInput(format!("--run-id: {e}")))?;
         Ok(scenario)
     }
 

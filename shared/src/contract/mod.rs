@@ -38,6 +38,7 @@
 mod event;
 mod names;
 mod payloads;
+pub mod ports;
 mod qos;
 
 #[cfg(test)]

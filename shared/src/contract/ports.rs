@@ -1,0 +1,360 @@
+//! Opening the services of a run with the contract's QoS, as sender and
+//! receiver pairs.
+//!
+//! Every topic is a publish–subscribe service plus an event service of the
+//! same name (see the module docs of [`super`]). A [`Sender`] publishes and
+//! then notifies; a [`Receiver`] sleeps on the event service and drains the
+//! subscriber when woken. Putting this in one place means the plant, the
+//! controller, the launcher and the recorder cannot open a topic with
+//! different settings.
+
+use super::Qos;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use std::fmt::Debug;
+use std::time::Duration;
+use thiserror::Error;
+
+/// The iceoryx2 node type every process of this project uses.
+pub type IpcNode = Node<ipc::Service>;
+
+/// A topic cannot be opened.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum PortOpenError {
+    /// The node cannot be created.
+    #[error("iceoryx2 node '{role}' cannot be created: {reason}")]
+    Node {
+        /// The process role.
+        role: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The name is not a valid iceoryx2 service name.
+    #[error("service name '{name}' is invalid: {reason}")]
+    Name {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The publish–subscribe service cannot be opened or created (e.g.
+    /// `IncompatibleTypes` when a peer uses another payload layout).
+    #[error("publish-subscribe service '{name}' cannot be opened: {reason}")]
+    PublishSubscribe {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// The event twin cannot be opened or created.
+    #[error("event service '{name}' cannot be opened: {reason}")]
+    Event {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener) cannot be created,
+    /// e.g. because the service's maximum number of ports is reached.
+    #[error("{port} on '{name}' cannot be created: {reason}")]
+    Port {
+        /// Which port kind.
+        port: &'static str,
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+/// Sending or receiving on an open topic failed.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum PortIoError {
+    /// `send_copy` failed.
+    #[error("sending on '{name}' failed: {reason}")]
+    Send {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// `notify` failed.
+    #[error("notifying '{name}' failed: {reason}")]
+    Notify {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// `receive` failed.
+    #[error("receiving on '{name}' failed: {reason}")]
+    Receive {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// Waiting on the event service failed (also on a termination signal).
+    #[error("waiting on '{name}' failed: {reason}")]
+    Wait {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+/// Creates this process's iceoryx2 node, named after its role. iceoryx2's
+/// own log level defaults to `Error` (unless `IOX2_LOG_LEVEL` says
+/// otherwise), which silences the "no config file" warning at each start.
+pub fn create_node(role: &str) -> Result<IpcNode, PortOpenError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let name = NodeName::new(role).map_err(|e| PortOpenError::Name {
+        name: role.to_string(),
+        reason: reason(e),
+    })?;
+    NodeBuilder::new()
+        .name(&name)
+        .create::<ipc::Service>()
+        .map_err(|e| PortOpenError::Node {
+            role: role.to_string(),
+            reason: reason(e),
+        })
+}
+
+/// A termination signal (SIGINT/SIGTERM) reached this process. iceoryx2's
+/// node catches them so that waits return and ports are dropped cleanly.
+pub fn termination_requested(node: &IpcNode) -> bool {
+    node.wait(Duration::ZERO).is_err()
+}
+
+/// Sleeps `duration` on the node; `false` if a termination signal arrived.
+pub fn sleep(node: &IpcNode, duration: Duration) -> bool {
+    node.wait(duration).is_ok()
+}
+
+/// Subscribers and publishers currently attached to the pub-sub service
+/// `name` (opening it with `qos` if needed), e.g. to wait for a recorder.
+pub fn port_counts<T>(
+    node: &IpcNode,
+    name: &str,
+    qos: &Qos,
+) -> Result<(usize, usize), PortOpenError>
+where
+    T: Debug + ZeroCopySend + Copy + 'static,
+{
+    let factory = open_pubsub::<T>(node, name, qos)?;
+    let config = factory.dynamic_config();
+    Ok((
+        config.number_of_subscribers(),
+        config.number_of_publishers(),
+    ))
+}
+
+fn reason(error: impl Debug) -> String {
+    format!("{error:?}")
+}
+
+/// Opens (or creates) the publish–subscribe service `name` with `qos`.
+pub fn open_pubsub<T>(
+    node: &IpcNode,
+    name: &str,
+    qos: &Qos,
+) -> Result<PubSubFactory<ipc::Service, T, ()>, PortOpenError>
+where
+    T: Debug + ZeroCopySend + Copy + 'static,
+{
+    let service_name = service_name(name)?;
+    node.service_builder(&service_name)
+        .publish_subscribe::<T>()
+        .history_size(qos.history_size)
+        .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| PortOpenError::PublishSubscribe {
+            name: name.to_string(),
+            reason: reason(e),
+        })
+}
+
+fn service_name(name: &str) -> Result<ServiceName, PortOpenError> {
+    ServiceName::new(name).map_err(|e| PortOpenError::Name {
+        name: name.to_string(),
+        reason: reason(e),
+    })
+}
+
+fn open_event(
+    node: &IpcNode,
+    name: &str,
+    qos: &Qos,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, PortOpenError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(qos.max_notifiers)
+        .max_listeners(qos.max_listeners)
+        .max_nodes(qos.max_nodes)
+        .open_or_create()
+        .map_err(|e| PortOpenError::Event {
+            name: name.to_string(),
+            reason: reason(e),
+        })
+}
+
+/// Publisher plus notifier of one topic.
+#[derive(Debug)]
+pub struct Sender<T: Debug + ZeroCopySend + Copy + 'static> {
+    name: String,
+    factory: PubSubFactory<ipc::Service, T, ()>,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
+    /// Opens the topic `name` for sending.
+    pub fn open(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
+        let factory = open_pubsub::<T>(node, name, qos)?;
+        let port = |port: &'static str| {
+            move |e: &dyn Debug| PortOpenError::Port {
+                port,
+                name: name.to_string(),
+                reason: reason(e),
+            }
+        };
+        let publisher = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port("publisher")(&e))?;
+        let notifier = open_event(node, name, qos)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port("notifier")(&e))?;
+        Ok(Self {
+            name: name.to_string(),
+            factory,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Publishes `value` (a copy into shared memory) and wakes the listeners.
+    pub fn send(&self, value: T) -> Result<(), PortIoError> {
+        self.publisher
+            .send_copy(value)
+            .map_err(|e| PortIoError::Send {
+                name: self.name.clone(),
+                reason: reason(e),
+            })?;
+        self.notify()
+    }
+
+    /// Wakes the listeners without sending (e.g. after a late subscriber
+    /// connected, so that it fetches the history).
+    pub fn notify(&self) -> Result<(), PortIoError> {
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| PortIoError::Notify {
+                name: self.name.clone(),
+                reason: reason(e),
+            })
+    }
+
+    /// Connects subscribers that appeared since the last send and delivers
+    /// the history to them.
+    pub fn update_connections(&self) -> Result<(), PortIoError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| PortIoError::Send {
+                name: self.name.clone(),
+                reason: reason(e),
+            })
+    }
+
+    /// Subscribers currently attached to the service.
+    pub fn subscriber_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Subscriber plus listener of one topic.
+#[derive(Debug)]
+pub struct Receiver<T: Debug + ZeroCopySend + Copy + 'static> {
+    name: String,
+    factory: PubSubFactory<ipc::Service, T, ()>,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
+    /// Opens the topic `name` for receiving.
+    pub fn open(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
+        let factory = open_pubsub::<T>(node, name, qos)?;
+        let port = |port: &'static str, e: &dyn Debug| PortOpenError::Port {
+            port,
+            name: name.to_string(),
+            reason: reason(e),
+        };
+        let subscriber = factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port("subscriber", &e))?;
+        let listener = open_event(node, name, qos)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port("listener", &e))?;
+        Ok(Self {
+            name: name.to_string(),
+            factory,
+            subscriber,
+            listener,
+        })
+    }
+
+    /// The next received value, copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>, PortIoError> {
+        match self.subscriber.receive() {
+            Ok(sample) => Ok(sample.map(|s| *s.payload())),
+            Err(e) => Err(PortIoError::Receive {
+                name: self.name.clone(),
+                reason: reason(e),
+            }),
+        }
+    }
+
+    /// Sleeps until a publisher notifies or `timeout` passes. Returns
+    /// early (with or without an error) on a termination signal, so the
+    /// caller must check for termination after each call.
+    pub fn wait(&self, timeout: Duration) -> Result<(), PortIoError> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map(|_| ())
+            .map_err(|e| PortIoError::Wait {
+                name: self.name.clone(),
+                reason: reason(e),
+            })
+    }
+
+    /// Publishers currently attached to the service.
+    pub fn publisher_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}

@@ -1,0 +1,226 @@
+//! The flags of `run` and how they combine with `--config FILE.toml` into
+//! one validated [`Scenario`]: defaults < config file < flags.
+//!
+//! Flags are validated with the same functions as `sim` (same error texts,
+//! exit code 2), so `run --x0 …` and `sim --x0 …` reject the same values
+//! with the same words.
+
+use crate::exit::bad_input;
+use crate::sim::{build_model, parse_disturbance, parse_x0};
+use clap::{Args, ValueEnum};
+use controller::policy::{AdversaryKind, PolicyKind};
+use shared::scenario::{
+    ClockMode, PlantSource, Scenario, ScenarioAdversary, ScenarioPolicy, NC_MAX,
+};
+use std::path::PathBuf;
+
+/// Clock mode flag values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModeFlag {
+    /// The plant owns the wall clock.
+    Realtime,
+    /// The plant waits for each answer.
+    Lockstep,
+}
+
+/// Plant flag values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlantFlag {
+    /// Start the simulator.
+    Sim,
+    /// Wait for an external plant.
+    External,
+}
+
+/// Flags of `run` (the default command). Unset flags take the value of
+/// `--config`, else the scenario defaults.
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunArgs {
+    /// Initial state `x,y,theta` (metres, metres, radians); default
+    /// -0.7071,0.7071,-0.7854.
+    #[arg(long, allow_hyphen_values = true)]
+    pub x0: Option<String>,
+    /// Feedback policy (default: kaux until the MPC is available).
+    #[arg(long, value_enum)]
+    pub policy: Option<PolicyKind>,
+    /// Control horizon `N_c` in intervals (MPC only; default 2).
+    #[arg(long)]
+    pub nc: Option<usize>,
+    /// The MPC's adversary.
+    #[arg(long, value_enum)]
+    pub adversary: Option<AdversaryKind>,
+    /// Disturbance the simulated plant applies: `none`, `const:D`, `random:SEED`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub disturbance: Option<String>,
+    /// Clock mode (default realtime).
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeFlag>,
+    /// Stop after this many seconds of plant time if Θ is not reached (default 20).
+    #[arg(long)]
+    pub t_max: Option<f64>,
+    /// Which version of the paper's formulas (corrected, literal).
+    #[arg(long)]
+    pub formulas: Option<String>,
+    /// Inter-sampling time δ in seconds (default: the bound of Section VI-E).
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// Plant watchdog timeout in seconds (realtime; default 2δ).
+    #[arg(long)]
+    pub watchdog_timeout: Option<f64>,
+    /// Scenario file (TOML); flags override its values.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Start the simulator (`sim`) or wait for an external plant.
+    #[arg(long, value_enum)]
+    pub plant: Option<PlantFlag>,
+    /// Directory for the run directories (scenario, MCAP, statistics).
+    #[arg(long, default_value = "runs")]
+    pub output_dir: PathBuf,
+    /// Run id (service prefix `mmpc/<run-id>/`); default: generated.
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Print one JSON summary object instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Do not print progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Merges defaults, the config file and the flags, and validates the result.
+pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
+    let mut s = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| bad_input(format!("--config {}: {e}", path.display())))?;
+            Scenario::parse_unvalidated(&text, &path.display().to_string())
+                .map_err(|e| bad_input(format!("--config: {e}")))?
+        }
+        None => Scenario::default(),
+    };
+    if let Some(formulas) = &args.formulas {
+        s.formulas = formulas
+            .parse()
+            .map_err(|message: String| bad_input(format!("--formulas: {message}")))?;
+    }
+    if args.delta.is_some() {
+        s.delta = args.delta;
+    }
+    let model = build_model(&s.formulas.to_string(), s.delta)?;
+    let params = *model.params();
+    if let Some(x0) = &args.x0 {
+        let x = parse_x0(x0, &params)?;
+        s.x0 = [x[0], x[1], x[2]];
+    }
+    if let Some(disturbance) = &args.disturbance {
+        parse_disturbance(disturbance, params.d_max)?;
+        s.disturbance = disturbance.clone();
+    }
+    if let Some(t_max) = args.t_max {
+        if !(t_max.is_finite() && t_max > 0.0) {
+            return Err(bad_input(format!(
+                "--t-max {t_max}: must be a positive number of seconds"
+            )));
+        }
+        s.t_max = t_max;
+    }
+    if let Some(policy) = args.policy {
+        s.policy = match policy {
+            PolicyKind::Kaux => ScenarioPolicy::Kaux,
+            PolicyKind::Mpc => ScenarioPolicy::Mpc,
+        };
+    }
+    if let Some(nc) = args.nc {
+        if nc == 0 {
+            return Err(bad_input(
+                "--nc 0: the control horizon needs at least one interval",
+            ));
+        }
+        if nc > NC_MAX {
+            return Err(bad_input(format!(
+                "--nc {nc}: at most {NC_MAX} intervals fit the diagnostics payload"
+            )));
+        }
+        s.nc = nc;
+    }
+    if let Some(adversary) = args.adversary {
+        s.adversary = match adversary {
+            AdversaryKind::Default => ScenarioAdversary::Default,
+            AdversaryKind::Strong => ScenarioAdversary::Strong,
+        };
+    }
+    if let Some(mode) = args.mode {
+        s.mode = match mode {
+            ModeFlag::Realtime => ClockMode::Realtime,
+            ModeFlag::Lockstep => ClockMode::Lockstep,
+        };
+    }
+    if let Some(plant) = args.plant {
+        s.plant = match plant {
+            PlantFlag::Sim => PlantSource::Sim,
+            PlantFlag::External => PlantSource::External,
+        };
+    }
+    if args.watchdog_timeout.is_some() {
+        s.watchdog_timeout = args.watchdog_timeout;
+    }
+    if let Some(run_id) = &args.run_id {
+        s.run_id = run_id.clone();
+        if run_id.is_empty() {
+            return Err(bad_input("--run-id '': must not be empty"));
+        }
+    }
+    s.validate().map_err(|e| {
+        let flag = e.key.replace('_', "-");
+        bad_input(format!("--{flag} (or key {} in --config): {e}", e.key))
+    })?;
+    if s.run_id.is_empty() {
+        s.run_id = generated_run_id();
+    }
+    Ok(s)
+}
+
+/// `run-<unix seconds>-<pid>`: unique on one host.
+fn generated_run_id() -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    format!("run-{seconds}-{}", std::process::id())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_override_the_config_file_and_bad_values_name_the_flag() {
+        let dir = std::env::temp_dir().join(format!("mmpc-args-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config = dir.join("s.toml");
+        std::fs::write(&config, "t_max = 5.0\nmode = \"lockstep\"\nnc = 3\n").unwrap();
+        let args = RunArgs {
+            config: Some(config.clone()),
+            t_max: Some(7.0),
+            run_id: Some("a".into()),
+            ..RunArgs::default()
+        };
+        let s = resolve(&args).unwrap();
+        assert_eq!((s.t_max, s.mode, s.nc), (7.0, ClockMode::Lockstep, 3));
+        std::fs::write(&config, "nc = 99\n").unwrap();
+        let error = resolve(&args).unwrap_err().to_string();
+        assert!(error.contains("nc") && error.contains("99"), "{error}");
+        std::fs::write(&config, "speed = 1\n").unwrap();
+        let error = resolve(&args).unwrap_err().to_string();
+        assert!(error.contains("speed"), "{error}");
+        let bad = RunArgs {
+            x0: Some("1,2".into()),
+            ..RunArgs::default()
+        };
+        assert!(resolve(&bad)
+            .unwrap_err()
+            .to_string()
+            .starts_with("--x0 '1,2'"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,99 @@
+//! The child processes: started from this same executable with the role as
+//! `argv[0]` (so `ps` shows `plant`, `controller`, `recorder`), stopped with
+//! SIGTERM (which their iceoryx2 nodes turn into a clean shutdown) and
+//! SIGKILL only if they do not exit in time.
+
+use anyhow::Context;
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// One started child.
+pub struct ChildProcess {
+    child: Child,
+    status: Option<ExitStatus>,
+}
+
+impl ChildProcess {
+    /// Starts `current_exe() <args…>` as `role`.
+    pub fn spawn(role: &'static str, args: &[String]) -> anyhow::Result<Self> {
+        let exe = std::env::current_exe().context("locating the minmax-mpc executable")?;
+        let mut command = Command::new(exe);
+        command
+            .arg0(role)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null());
+        if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
+            command.env("IOX2_LOG_LEVEL", "Error");
+        }
+        let child = command
+            .spawn()
+            .with_context(|| format!("starting the {role} process"))?;
+        Ok(Self {
+            child,
+            status: None,
+        })
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// The exit status if the child has exited.
+    pub fn poll(&mut self) -> Option<ExitStatus> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait().ok().flatten();
+        }
+        self.status
+    }
+
+    /// Waits up to `timeout` for the child to exit by itself.
+    pub fn wait_for_exit(&mut self, timeout: Duration) -> Option<ExitStatus> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.poll() {
+                return Some(status);
+            }
+            if Instant::now() >= deadline {
+                return None;
+            }
+            // The launcher has no event to wait on for a child's exit;
+            // polling at 50 Hz during shutdown only is not a busy loop.
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGTERM, wait up to `timeout`, then SIGKILL. Returns the exit status
+    /// and whether it had to be killed.
+    pub fn stop(&mut self, timeout: Duration) -> (Option<ExitStatus>, bool) {
+        if let Some(status) = self.poll() {
+            return (Some(status), false);
+        }
+        let terminated = Command::new("kill")
+            .args(["-TERM", &self.pid().to_string()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if terminated {
+            if let Some(status) = self.wait_for_exit(timeout) {
+                return (Some(status), false);
+            }
+        }
+        let _ = self.child.kill();
+        (self.child.wait().ok(), true)
+    }
+}
+
+impl Drop for ChildProcess {
+    fn drop(&mut self) {
+        // Never leave an orphan behind, whatever path led here.
+        if self.poll().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! What the launcher watches while a run is going: the state samples (for
+//! progress lines and the end of the run), the diagnostics (value and solve
+//! time) and the events (warnings are printed).
+
+use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver};
+use shared::contract::{
+    state_flags, Diagnostics, Event, EventLevel, ServiceNames, StateSample, DIAGNOSTICS_QOS,
+    EVENTS_QOS, STATE_QOS,
+};
+use shared::unicycle::UnicycleParams;
+use std::time::{Duration, Instant};
+
+/// Warnings printed at most this many times per run (the rest are counted).
+const MAX_PRINTED_WARNINGS: usize = 20;
+
+/// The launcher's view of a run.
+pub struct Progress {
+    state: Receiver<StateSample>,
+    diagnostics: Receiver<Diagnostics>,
+    events: Receiver<Event>,
+    params: UnicycleParams,
+    quiet: bool,
+    last_print: Option<Instant>,
+    last_printed_sequence: Option<u64>,
+    /// The newest sample.
+    pub last_sample: Option<StateSample>,
+    /// The newest diagnostics.
+    pub last_diagnostics: Option<Diagnostics>,
+    /// Warnings and errors seen.
+    pub warnings: usize,
+    /// Rejected-sample and rejected-command events seen, by code name.
+    pub event_names: Vec<&'static str>,
+}
+
+impl Progress {
+    /// Subscribes to the run's state, diagnostics and events.
+    pub fn open(
+        node: &IpcNode,
+        names: &ServiceNames,
+        params: UnicycleParams,
+        quiet: bool,
+    ) -> Result<Self, PortOpenError> {
+        Ok(Self {
+            state: Receiver::open(node, &names.state, &STATE_QOS)?,
+            diagnostics: Receiver::open(node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
+            events: Receiver::open(node, &names.events, &EVENTS_QOS)?,
+            params,
+            quiet,
+            last_print: None,
+            last_printed_sequence: None,
+            last_sample: None,
+            last_diagnostics: None,
+            warnings: 0,
+            event_names: Vec::new(),
+        })
+    }
+
+    /// Sleeps until a sample arrives or `timeout`; drains everything and
+    /// prints at most two progress lines per second. Returns `true` once
+    /// the final sample has been seen.
+    pub fn step(&mut self, timeout: Duration) -> Result<bool, PortIoError> {
+        let _ = self.state.wait(timeout);
+        let mut finished = false;
+        while let Some(sample) = self.state.receive()? {
+            finished |= sample.has(state_flags::FINAL);
+            self.last_sample = Some(sample);
+        }
+        while let Some(diagnostics) = self.diagnostics.receive()? {
+            self.last_diagnostics = Some(diagnostics);
+        }
+        while let Some(event) = self.events.receive()? {
+            self.note_event(&event);
+        }
+        let due = self
+            .last_print
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(500));
+        let fresh = self
+            .last_sample
+            .is_some_and(|s| Some(s.sequence) != self.last_printed_sequence);
+        if (due || finished) && fresh {
+            self.last_printed_sequence = self.last_sample.map(|s| s.sequence);
+            self.print_line();
+            self.last_print = Some(Instant::now());
+        }
+        Ok(finished)
+    }
+
+    fn note_event(&mut self, event: &Event) {
+        if event.level < EventLevel::Warn as u32 {
+            return;
+        }
+        self.warnings += 1;
+        if self.event_names.len() < 1024 {
+            self.event_names.push(event.code_name());
+        }
+        if !self.quiet && self.warnings <= MAX_PRINTED_WARNINGS {
+            let source = match event.source {
+                1 => "plant",
+                2 => "controller",
+                3 => "recorder",
+                _ => "launcher",
+            };
+            eprintln!("  [{source}] {}: {}", event.code_name(), event.text());
+        }
+    }
+
+    fn print_line(&self) {
+        if self.quiet {
+            return;
+        }
+        let Some(sample) = &self.last_sample else {
+            return;
+        };
+        let x = sample.state();
+        let (px, py, theta) = (x[0], x[1], x.get(2).copied().unwrap_or(0.0));
+        let radius = px.hypot(py);
+        let distance = (radius - self.params.eps1).max(0.0);
+        let (value, solve) = match &self.last_diagnostics {
+            Some(d) if d.value.is_finite() => (
+                format!("{:.4}", d.value),
+                format!("{:.0} µs", d.solve_time_us),
+            ),
+            Some(_) => ("k_aux".to_string(), "-".to_string()),
+            None => ("-".to_string(), "-".to_string()),
+        };
+        println!(
+            "t = {:7.3} s  k = {:6}  ‖p‖ = {radius:.4} m  dist Θ = {distance:.4} m  θ = {theta:+.4} rad  V = {value}  solve = {solve}",
+            sample.time_s, sample.sequence
+        );
+    }
+}
