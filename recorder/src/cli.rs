@@ -65,11 +65,12 @@ pub struct RecordArgs {
     /// most a SIGKILL can lose.
     #[arg(long, default_value_t = WriterSettings::DEFAULT.flush_interval_s)]
     pub flush_interval_s: f64,
-    /// After the plant's final sample, keep recording this long (seconds)
-    /// for the last commands and events, then finish the file. SIGINT or
-    /// SIGTERM finish it at any time.
-    #[arg(long, default_value_t = 1.0)]
-    pub linger_s: f64,
+    /// Finish the file this long (seconds) after the plant's final sample,
+    /// leaving time for the last commands and events. Default: record until
+    /// SIGINT or SIGTERM (what the launcher sends once the run is over);
+    /// either signal finishes the file at any time.
+    #[arg(long)]
+    pub linger_s: Option<f64>,
 }
 
 /// Runs the `recorder`.
@@ -114,11 +115,12 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     if let Err(error) = settings.validate() {
         return bad_input(format_args!("--{error}"));
     }
-    if !(args.linger_s.is_finite() && args.linger_s >= 0.0) {
-        return bad_input(format_args!(
-            "--linger-s = {} must be a finite number of seconds >= 0",
-            args.linger_s
-        ));
+    if let Some(linger_s) = args.linger_s {
+        if !(linger_s.is_finite() && linger_s >= 0.0) {
+            return bad_input(format_args!(
+                "--linger-s = {linger_s} must be a finite number of seconds >= 0"
+            ));
+        }
     }
     let (scenario, scenario_text, source) = match &args.scenario {
         None => (Scenario::default(), None, "built-in defaults".to_string()),
@@ -182,7 +184,8 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     recording.log(LogLevel::Info, &started)?;
     subscriptions.publish_event(EventLevel::Info, EventCode::Started, &started);
 
-    let outcome = subscriptions.run(&mut recording, Duration::from_secs_f64(args.linger_s));
+    let linger = args.linger_s.map(Duration::from_secs_f64);
+    let outcome = subscriptions.run(&mut recording, linger);
     let stop_text = match &outcome {
         Ok(StopReason::Signal) => "recorder stopping: signal received".to_string(),
         Ok(StopReason::RunEnded) => "recorder stopping: the run ended".to_string(),

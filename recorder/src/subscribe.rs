@@ -256,9 +256,14 @@ impl Subscriptions {
         Ok(saw_final)
     }
 
-    /// Records until SIGINT/SIGTERM, or until `linger` after the plant's
-    /// final sample. Flushes whenever the writer says a flush is due.
-    pub fn run(&self, recording: &mut Recording, linger: Duration) -> Result<StopReason, RunError> {
+    /// Records until SIGINT/SIGTERM, or (if `linger` is given) until
+    /// `linger` after the plant's final sample. Flushes whenever the writer
+    /// says a flush is due.
+    pub fn run(
+        &self,
+        recording: &mut Recording,
+        linger: Option<Duration>,
+    ) -> Result<StopReason, RunError> {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|error| RunError::Ipc(format!("wait set: {error:?}")))?;
@@ -282,7 +287,7 @@ impl Subscriptions {
             // Samples already waiting (the state history on connect, or
             // everything that arrived while the previous batch was written).
             if self.drain_all(recording)? && stop_at.is_none() {
-                stop_at = Some(Instant::now() + linger);
+                stop_at = linger.map(|linger| Instant::now() + linger);
             }
             let now = Instant::now();
             recording.writer_mut().flush_if_due(now)?;
