@@ -5,4 +5,5 @@
 
 pub mod cli;
 pub mod policy;
+pub mod solver;
 pub mod node;

@@ -6,8 +6,13 @@
 //! `k^{Λ1}(x_{t_i})`. Both the single-process `sim` and the `controller`
 //! process go through this type, so they decide identically.
 
+use crate::solver::{
+    SolveError, SolveResult, Solver, SolverModel, SolverSettings, SolverSetupError,
+};
 use serde::{Deserialize, Serialize};
-use shared::model::{k_aux, BangBangDesign, Control, State};
+use shared::model::{k_aux, Control, State};
+use shared::unicycle::{CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
+use std::time::{Duration, Instant};
 use thiserror::Error;
 
 /// Which feedback the controller applies.
@@ -95,22 +100,61 @@ pub enum PolicyError {
     /// The requested policy is not available.
     #[error("policy {0:?} is not available in this build")]
     Unavailable(PolicyKind),
+    /// The MPC solver could not be built from this configuration.
+    #[error("building the MPC solver: {0}")]
+    SolverSetup(#[from] SolverSetupError),
 }
 
-/// A feedback policy over a bang–bang design.
+impl From<SolveError> for PolicyError {
+    fn from(error: SolveError) -> Self {
+        match error {
+            SolveError::NonFiniteState { index, value } => Self::NonFiniteState { index, value },
+            SolveError::OutsideStateConstraint { state } => Self::OutsideStateConstraint { state },
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// The solver settings this configuration asks for.
+    pub fn solver_settings(&self) -> SolverSettings {
+        match self.adversary {
+            AdversaryKind::Default => SolverSettings::default_adversary(self.control_steps),
+            AdversaryKind::Strong => SolverSettings::strong_adversary(self.control_steps),
+        }
+    }
+}
+
+/// A feedback policy over a bang–bang design with state, control and
+/// disturbance dimensions `N`, `M`, `P` (defaults: the unicycle's).
 #[derive(Debug, Clone)]
-pub struct Policy<D> {
+pub struct Policy<
+    D,
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
     design: D,
     config: PolicyConfig,
+    solver: Option<Solver<D, N, M, P>>,
+    deadline: Option<Duration>,
 }
 
-impl<D> Policy<D> {
-    /// Builds the policy.
+impl<D, const N: usize, const M: usize, const P: usize> Policy<D, N, M, P>
+where
+    D: SolverModel<N, M, P> + Clone,
+{
+    /// Builds the policy (for `Mpc`, the solver and its workspace).
     pub fn new(design: D, config: PolicyConfig) -> Result<Self, PolicyError> {
-        if config.kind == PolicyKind::Mpc {
-            return Err(PolicyError::Unavailable(PolicyKind::Mpc));
-        }
-        Ok(Self { design, config })
+        let solver = match config.kind {
+            PolicyKind::Kaux => None,
+            PolicyKind::Mpc => Some(Solver::new(design.clone(), config.solver_settings())?),
+        };
+        Ok(Self {
+            design,
+            config,
+            solver,
+            deadline: None,
+        })
     }
 
     /// The configuration.
@@ -118,14 +162,24 @@ impl<D> Policy<D> {
         &self.config
     }
 
+    /// Sets a per-solve time budget (`None`: no deadline, the default). A
+    /// solve that runs out returns its best strategy so far, never worse
+    /// than `k_aux`.
+    pub fn set_deadline(&mut self, budget: Option<Duration>) {
+        self.deadline = budget;
+    }
+
+    /// The full result of the most recent MPC solve (`None` for `k_aux` or
+    /// before the first solve).
+    pub fn last_solve(&self) -> Option<&SolveResult<N, M, P>> {
+        self.solver
+            .as_ref()
+            .map(Solver::last_result)
+            .filter(|r| !r.lambdas.is_empty())
+    }
+
     /// The control to hold over `[t_i, t_i + δ)` given the sampled `x(t_i)`.
-    pub fn decide<const N: usize, const M: usize, const P: usize>(
-        &mut self,
-        x: &State<N>,
-    ) -> Result<Decision<M>, PolicyError>
-    where
-        D: BangBangDesign<N, M, P>,
-    {
+    pub fn decide(&mut self, x: &State<N>) -> Result<Decision<M>, PolicyError> {
         if let Some((index, value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(PolicyError::NonFiniteState {
                 index,
@@ -137,9 +191,22 @@ impl<D> Policy<D> {
                 state: x.iter().copied().collect(),
             });
         }
+        let Some(solver) = self.solver.as_mut() else {
+            return Ok(Decision {
+                control: k_aux(&self.design, x),
+                solve: None,
+            });
+        };
+        let deadline = self.deadline.map(|budget| Instant::now() + budget);
+        let result = solver.solve(x, deadline)?;
         Ok(Decision {
-            control: k_aux(&self.design, x),
-            solve: None,
+            control: result.control,
+            solve: Some(SolveSummary {
+                value: result.value,
+                value_kaux: result.value_kaux,
+                solve_time_us: result.solve_time_us,
+                status: result.status.name().to_string(),
+            }),
         })
     }
 }

@@ -1,0 +1,306 @@
+//! Rollouts: one interval under a given control, and the value of a leaf —
+//! the `k_aux` tail `N_c+1..N_p` under the worst tail signal of the family.
+//!
+//! Invariants kept here, on which the search relies:
+//!
+//! * **Θ ends a prediction.** A sample inside `Θ` stops the trajectory: no
+//!   more running cost and no terminal cost (docs/solver.md, "Θ in the
+//!   prediction"). `Θ` is robustly invariant under `u = 0`, which is what
+//!   `k^Λ` applies there, so the state would stay in `Θ` anyway.
+//! * **+∞ on violation.** Leaving `X` on any interval, or ending the horizon
+//!   outside `S ∪ Θ`, makes the leaf `+∞` — and, since the adversary picks
+//!   the worst signal, the whole leaf.
+//! * **Cut-offs are sound.** `L ≥ 0` and `W ≥ 0`, so accumulated cost only
+//!   grows: as soon as it reaches the caller's budget the leaf is reported
+//!   as `+∞` ("no better than the incumbent"); any finite value returned is
+//!   exact and below the budget.
+//!
+//! The signals form a tree (block 1 level, then block 2 level, …), so the
+//! signals sharing a first block share its simulation.
+
+use super::context::Context;
+pub(crate) use super::model::Interval;
+use super::model::SolverModel;
+use super::workspace::Workspace;
+use shared::model::{Control, Disturbance, State};
+
+/// One interval from `x` under control `u` and disturbance `d`, unless `x`
+/// is in `Θ`.
+#[inline]
+pub(crate) fn interval<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    u: &Control<M>,
+    d: &Disturbance<P>,
+) -> Interval<N>
+where
+    D: SolverModel<N, M, P>,
+{
+    if ctx.design.in_target(x) {
+        return Interval::InTarget;
+    }
+    ws.counts.steps += 1;
+    let out = ctx.design.step(x, u, d, ctx.delta);
+    if !out.stayed_in_state_constraint {
+        return Interval::LeftX;
+    }
+    Interval::Next(out.state, out.running_cost)
+}
+
+/// One `k_aux` interval (the model's fast path, see [`SolverModel`]).
+#[inline]
+fn aux_interval<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    d: &Disturbance<P>,
+) -> Interval<N>
+where
+    D: SolverModel<N, M, P>,
+{
+    let out = ctx.design.aux_interval(x, d, &mut ws.aux_memo);
+    if !matches!(out, Interval::InTarget) {
+        ws.counts.steps += 1;
+    }
+    out
+}
+
+/// How a stretch of tail intervals ended.
+enum Stretch<const N: usize> {
+    /// Reached the end of the stretch at this state with this cost.
+    Continue(State<N>, f64),
+    /// Stopped in `Θ` with this total cost (final).
+    Done(f64),
+    /// Left `X`, or the cost reached the budget.
+    Cut,
+}
+
+/// Runs tail intervals `from..to` with the per-interval level `level(k)`.
+#[inline]
+fn stretch<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    mut x: State<N>,
+    mut acc: f64,
+    range: (usize, usize),
+    budget: f64,
+    level: impl Fn(&Workspace<N, M, P>, usize) -> usize,
+    record: bool,
+) -> Stretch<N>
+where
+    D: SolverModel<N, M, P>,
+{
+    for k in range.0..range.1 {
+        let d = ctx.tail_d[level(ws, k)];
+        match aux_interval(ctx, ws, &x, &d) {
+            Interval::InTarget => {
+                if record {
+                    ws.ls_end = k;
+                }
+                return Stretch::Done(acc);
+            }
+            Interval::LeftX => return Stretch::Cut,
+            Interval::Next(next, cost) => {
+                acc += cost;
+                if acc >= budget {
+                    return Stretch::Cut;
+                }
+                x = next;
+                if record {
+                    ws.ls_states[k + 1] = x;
+                    ws.ls_acc[k + 1] = acc;
+                }
+            }
+        }
+    }
+    if record {
+        ws.ls_end = range.1;
+    }
+    Stretch::Continue(x, acc)
+}
+
+/// Value at the end of the horizon: `0` in `Θ`, `W` in `S`, else `+∞`.
+#[inline]
+fn terminal<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    x: &State<N>,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
+    if ctx.design.in_target(x) {
+        0.0
+    } else if ctx.design.in_terminal_set(x) {
+        ctx.design.terminal_cost(x)
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The leaf value: max over tail signals of tail `∫ L` plus the terminal
+/// value, from the leaf state `x` at the start of interval `N_c + 1`.
+/// Returns `+∞` if some signal violates a constraint or reaches `budget`.
+/// Leaves the worst signal, one level index per tail interval, in
+/// `ws.leaf_signal` (meaningful only when the result is finite).
+pub(crate) fn leaf_value<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    budget: f64,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
+    ws.counts.scenarios += 1;
+    let mut best = f64::NEG_INFINITY;
+    if !blocks(ctx, ws, 0, *x, 0.0, budget, &mut best) {
+        ws.counts.pruned += 1;
+        return f64::INFINITY;
+    }
+    // Expand the worst block levels into one level per interval.
+    for b in 0..ctx.blocks() {
+        let level = ws.tail_best_blocks[b];
+        let (from, to) = (ctx.block_bounds[b], ctx.block_bounds[b + 1]);
+        ws.leaf_signal[from..to].fill(level);
+    }
+    if !ctx.segment_bounds.is_empty() && !local_search(ctx, ws, x, budget, &mut best) {
+        ws.counts.pruned += 1;
+        return f64::INFINITY;
+    }
+    best
+}
+
+/// Depth-first over block levels. Returns `false` on a cut.
+#[allow(clippy::too_many_arguments)]
+fn blocks<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    block: usize,
+    x: State<N>,
+    acc: f64,
+    budget: f64,
+    best: &mut f64,
+) -> bool
+where
+    D: SolverModel<N, M, P>,
+{
+    if block == ctx.blocks() {
+        let value = acc + terminal(ctx, &x);
+        if value >= budget {
+            return false;
+        }
+        if value > *best {
+            *best = value;
+            let k = ctx.blocks();
+            let (cur, dst) = (ws.tail_cur_blocks, &mut ws.tail_best_blocks);
+            dst[..k].copy_from_slice(&cur[..k]);
+        }
+        return true;
+    }
+    let range = (ctx.block_bounds[block], ctx.block_bounds[block + 1]);
+    for level in 0..ctx.tail_d.len() {
+        ws.tail_cur_blocks[block] = level as u8;
+        match stretch(ctx, ws, x, acc, range, budget, |_, _| level, false) {
+            Stretch::Cut => return false,
+            Stretch::Done(value) => {
+                if value > *best {
+                    *best = value;
+                    // Later blocks are irrelevant; keep them at this level.
+                    for b in block..ctx.blocks() {
+                        ws.tail_cur_blocks[b] = level as u8;
+                    }
+                    let k = ctx.blocks();
+                    let (cur, dst) = (ws.tail_cur_blocks, &mut ws.tail_best_blocks);
+                    dst[..k].copy_from_slice(&cur[..k]);
+                }
+            }
+            Stretch::Continue(next, next_acc) => {
+                if !blocks(ctx, ws, block + 1, next, next_acc, budget, best) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Coordinate ascent on `ws.leaf_signal`: for each segment, tries every
+/// other level and keeps it if the leaf's cost rises. Returns `false` on a
+/// cut.
+fn local_search<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    budget: f64,
+    best: &mut f64,
+) -> bool
+where
+    D: SolverModel<N, M, P>,
+{
+    let n = ctx.tail_len;
+    // Record the states along the current worst signal.
+    ws.ls_states[0] = *x;
+    ws.ls_acc[0] = 0.0;
+    if let Stretch::Cut = stretch(
+        ctx,
+        ws,
+        *x,
+        0.0,
+        (0, n),
+        budget,
+        |w, k| w.leaf_signal[k] as usize,
+        true,
+    ) {
+        return false;
+    }
+    for s in 0..ctx.segment_bounds.len() - 1 {
+        let (from, to) = (ctx.segment_bounds[s], ctx.segment_bounds[s + 1]);
+        if from >= ws.ls_end && ws.ls_end < n {
+            // The worst signal stops in Θ before this segment.
+            break;
+        }
+        let original = ws.leaf_signal[from];
+        for level in 0..ctx.tail_d.len() as u8 {
+            if level == original {
+                continue;
+            }
+            ws.ls_trial[..n].copy_from_slice(&ws.leaf_signal[..n]);
+            ws.ls_trial[from..to].fill(level);
+            let (start, start_acc) = (ws.ls_states[from], ws.ls_acc[from]);
+            let value = match stretch(
+                ctx,
+                ws,
+                start,
+                start_acc,
+                (from, n),
+                budget,
+                |w, k| w.ls_trial[k] as usize,
+                false,
+            ) {
+                Stretch::Cut => return false,
+                Stretch::Done(value) => value,
+                Stretch::Continue(end, acc) => acc + terminal(ctx, &end),
+            };
+            if value >= budget {
+                return false;
+            }
+            if value > *best {
+                *best = value;
+                ws.leaf_signal[..n].copy_from_slice(&ws.ls_trial[..n]);
+                // Re-record states from this segment on.
+                let _ = stretch(
+                    ctx,
+                    ws,
+                    start,
+                    start_acc,
+                    (from, n),
+                    f64::INFINITY,
+                    |w, k| w.leaf_signal[k] as usize,
+                    true,
+                );
+            }
+        }
+    }
+    true
+}

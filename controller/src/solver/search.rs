@@ -1,0 +1,309 @@
+//! One solve, step by step (see the module docs of [`super`]): `Λ = 0`,
+//! warm start, stage 1 × exact stage 2, stage-wise improvement of later
+//! stages, the full-information bound, and a recording pass that fills the
+//! result with the worst-case scenario and trajectory.
+
+use super::assign::{exhaustive, fill_q, local, reset_cache};
+use super::context::{Context, ControlIndex};
+use super::model::SolverModel;
+use super::result::{BranchNode, SolveCounts, SolveResult, SolveStatus};
+use super::rollout::{interval, Interval};
+use super::tree::{collect_nodes, control_value, full_information, strategy_value};
+use super::workspace::Workspace;
+use shared::model::{bang_bang, k_lambda, Control, Lambda, State};
+use std::time::Instant;
+
+/// A `Λ1` that gives control `c` at `x` (only `x` matters for `Λ1`): rows
+/// where `k_aux` already agrees stay zero, the others get an offset that
+/// makes `σ_j = ±1`.
+fn lambda_at_point<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    x: &State<N>,
+    c: ControlIndex,
+) -> Lambda<M, N>
+where
+    D: SolverModel<N, M, P>,
+{
+    let aux = ctx.design.sigma_aux(x);
+    let mut lambda = Lambda::zero();
+    for j in 0..M {
+        let want_max = c >> j & 1 == 1;
+        if (aux[j] >= 0.0) != want_max {
+            lambda.offset[j] = -aux[j] + if want_max { 1.0 } else { -1.0 };
+        }
+    }
+    lambda
+}
+
+/// Runs one solve into `result`.
+pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    result: &mut SolveResult<N, M, P>,
+    x: &State<N>,
+    deadline: Option<Instant>,
+) where
+    D: SolverModel<N, M, P>,
+{
+    let start = Instant::now();
+    ws.counts = SolveCounts::default();
+    ws.deadline = None; // Λ = 0 is always evaluated in full
+    ws.deadline_hit = false;
+    ws.recording = false;
+
+    // 1. Λ = 0.
+    ws.lambdas.fill(Lambda::zero());
+    let value_kaux = strategy_value(ctx, ws, 0, x, 0.0, f64::INFINITY);
+    let mut best = value_kaux;
+    ws.best_lambdas.fill(Lambda::zero());
+    ws.deadline = deadline;
+    let mut exact = true;
+    let mut lower_bound = None;
+
+    if !ctx.design.in_target(x) {
+        // 2. Warm start: the previous strategy shifted by one interval.
+        if ctx.nc >= 2 && ws.has_prev {
+            for s in 0..ctx.nc {
+                ws.lambdas[s] = if s + 1 < ctx.nc {
+                    ws.prev_lambdas[s + 1]
+                } else {
+                    Lambda::zero()
+                };
+            }
+            let value = strategy_value(ctx, ws, 0, x, 0.0, best);
+            if value < best {
+                best = value;
+                ws.best_lambdas.copy_from_slice(&ws.lambdas);
+            }
+        }
+        // 3. Stages 1 and 2.
+        best = first_stages(ctx, ws, x, best, &mut exact);
+        // Later stages, one at a time.
+        for stage in 2..ctx.nc {
+            if ws.out_of_time() || !best.is_finite() {
+                break;
+            }
+            best = improve_stage(ctx, ws, x, stage, best);
+        }
+        // 4. Full-information lower bound.
+        if (ctx.nc >= 3 || !exact) && best.is_finite() && !ws.out_of_time() {
+            let lb = full_information(ctx, ws, 0, x, 0.0, f64::NEG_INFINITY, best);
+            lower_bound = if lb.is_nan() {
+                None
+            } else {
+                Some(lb.min(best))
+            };
+        } else if best.is_finite() && !ws.out_of_time() {
+            lower_bound = Some(best);
+        }
+    } else {
+        lower_bound = Some(best);
+    }
+
+    let status = if !best.is_finite() {
+        SolveStatus::Infeasible
+    } else if ws.deadline_hit {
+        SolveStatus::DeadlineReached
+    } else {
+        match lower_bound {
+            Some(lb) if best - lb > 1e-9 * best.abs().max(1.0) => {
+                SolveStatus::Bounded { gap: best - lb }
+            }
+            _ => SolveStatus::Optimal,
+        }
+    };
+    record(ctx, ws, result, x, best);
+    result.status = status;
+    result.value_kaux = value_kaux;
+    result.lower_bound = lower_bound;
+    result.counts = ws.counts;
+    result.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+    ws.prev_lambdas.copy_from_slice(&ws.best_lambdas);
+    ws.has_prev = best.is_finite();
+}
+
+/// Stage 1 (and, for `N_c ≥ 2`, the exact stage-2 assignment) with later
+/// stages at `k_aux`. Returns the new incumbent value.
+fn first_stages<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    mut best: f64,
+    exact: &mut bool,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
+    let count = ctx.controls.len();
+    let first = ctx
+        .index_of(&k_lambda(&ctx.design, &ws.best_lambdas[0], x))
+        .unwrap_or(0) as usize;
+    ws.lambdas.fill(Lambda::zero());
+    for i in 0..count {
+        if ws.out_of_time() {
+            break;
+        }
+        let c = ((first + i) % count) as ControlIndex;
+        let lambda1 = lambda_at_point(ctx, x, c);
+        if ctx.nc == 1 {
+            let value = control_value(ctx, ws, 0, x, &ctx.controls[c as usize], 0.0, best);
+            if value < best {
+                best = value;
+                ws.best_lambdas[0] = lambda1;
+            }
+            continue;
+        }
+        ws.lambdas[0] = lambda1;
+        ws.lambdas[1] = Lambda::zero();
+        let Some(fixed) = collect_nodes(ctx, ws, 1, x) else {
+            continue; // some branch leaves X under this first control
+        };
+        if fixed >= best {
+            continue;
+        }
+        // (Λ1, 0, …): k_aux from stage 2 on — realisable, a first bound.
+        let Some(first) = fill_q(ctx, ws, 1, fixed, best) else {
+            continue;
+        };
+        if first < best {
+            best = first;
+            ws.best_lambdas.fill(Lambda::zero());
+            ws.best_lambdas[0] = lambda1;
+        }
+        reset_cache(ws);
+        let found = match exhaustive(ctx, ws, best, fixed) {
+            Ok(found) => found,
+            Err(()) => {
+                *exact = false;
+                let (value, lambda) = local(ctx, ws, &Lambda::zero(), fixed);
+                (value < best).then_some((value, lambda))
+            }
+        };
+        if let Some((value, lambda2)) = found {
+            if value < best {
+                best = value;
+                ws.best_lambdas.fill(Lambda::zero());
+                ws.best_lambdas[0] = lambda1;
+                ws.best_lambdas[1] = lambda2;
+            }
+        }
+    }
+    best
+}
+
+/// Improves `Λ_{stage+1}` of the incumbent by the realisable local search.
+fn improve_stage<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    stage: usize,
+    best: f64,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
+    ws.lambdas.copy_from_slice(&ws.best_lambdas);
+    let Some(fixed) = collect_nodes(ctx, ws, stage, x) else {
+        return best;
+    };
+    // A hair above the incumbent so that its own Q values stay finite.
+    let budget = best + 1e-9 * best.abs().max(1.0);
+    if fill_q(ctx, ws, stage, fixed, budget).is_none() {
+        return best;
+    }
+    reset_cache(ws);
+    let start = ws.lambdas[stage];
+    let (value, lambda) = local(ctx, ws, &start, fixed);
+    if value < best {
+        ws.best_lambdas[stage] = lambda;
+        return value;
+    }
+    best
+}
+
+/// Recording pass over the incumbent: value, control, worst scenario,
+/// predicted trajectory and branch nodes.
+fn record<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    result: &mut SolveResult<N, M, P>,
+    x: &State<N>,
+    best: f64,
+) where
+    D: SolverModel<N, M, P>,
+{
+    ws.lambdas.copy_from_slice(&ws.best_lambdas);
+    ws.recording = true;
+    ws.rec_target = best;
+    ws.rec_value = f64::NEG_INFINITY;
+    ws.rec_stop_stage = ctx.nc;
+    let saved = ws.deadline.take();
+    let value = strategy_value(ctx, ws, 0, x, 0.0, f64::INFINITY);
+    ws.deadline = saved;
+    ws.recording = false;
+    // The pass stops at the first leaf worth `best`; otherwise it ran in full.
+    result.value = if ws.rec_value >= best { best } else { value };
+    result.lambdas.clear();
+    result.lambdas.extend_from_slice(&ws.best_lambdas);
+    result.control = k_lambda(&ctx.design, &ws.best_lambdas[0], x);
+    // Worst-case trajectory.
+    result.predicted_states.clear();
+    result.worst_disturbance.clear();
+    result.predicted_states.push(*x);
+    let mut state = *x;
+    let mut alive = value.is_finite();
+    for stage in 0..ws.rec_stop_stage.min(ctx.nc) {
+        if !alive {
+            break;
+        }
+        let u = k_lambda(&ctx.design, &ws.best_lambdas[stage], &state);
+        let d = ctx.branch_d[ws.rec_path[stage] as usize];
+        alive = push_interval(ctx, ws, result, &mut state, &u, &d);
+    }
+    if alive && ws.rec_stop_stage == ctx.nc {
+        for k in 0..ctx.tail_len {
+            let u: Control<M> = bang_bang(&ctx.design.sigma_aux(&state), &ctx.u_min, &ctx.u_max);
+            let d = ctx.tail_d[ws.rec_tail[k] as usize];
+            if !push_interval(ctx, ws, result, &mut state, &u, &d) {
+                break;
+            }
+        }
+    }
+    // Branch nodes of every stage.
+    result.branch_nodes.clear();
+    for stage in 0..ctx.nc {
+        if collect_nodes(ctx, ws, stage, x).is_none() {
+            break;
+        }
+        for node in &ws.nodes {
+            result.branch_nodes.push(BranchNode {
+                stage,
+                state: node.state,
+                control: k_lambda(&ctx.design, &ws.best_lambdas[stage], &node.state),
+            });
+        }
+    }
+}
+
+/// Appends one predicted interval; `false` once the prediction stops.
+fn push_interval<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    result: &mut SolveResult<N, M, P>,
+    state: &mut State<N>,
+    u: &Control<M>,
+    d: &shared::model::Disturbance<P>,
+) -> bool
+where
+    D: SolverModel<N, M, P>,
+{
+    match interval(ctx, ws, state, u, d) {
+        Interval::Next(next, _) => {
+            *state = next;
+            result.worst_disturbance.push(*d);
+            result.predicted_states.push(next);
+            true
+        }
+        Interval::InTarget | Interval::LeftX => false,
+    }
+}
