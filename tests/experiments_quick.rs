@@ -33,6 +33,8 @@ fn quick_run_writes_files_whose_rows_equal_sim() {
         "plots/plane-none.svg",
         "plots/plane-const_-0.2.svg",
         "plots/series-q2-rim-facing-in-none.svg",
+        "plots/worst-case-q2-rim-facing-in-const_-0.2.svg",
+        "plots/worst-case-x-rim-facing-out-none.svg",
     ] {
         let path = out.join(file);
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
@@ -89,5 +91,34 @@ fn quick_run_writes_files_whose_rows_equal_sim() {
         .as_str()
         .unwrap()
         .contains("--policy kaux"));
+
+    // With the MPC in the build, its row equals sim's too, except the two
+    // solve-time cells (wall-clock measurements differ between runs).
+    if outcome.missing.is_empty() {
+        let config = PolicyLabel::mpc(1).config();
+        let report = simulate(plan.model, x0, config, disturbance, plan.t_max_s).unwrap();
+        let expected = table::policy_row(state.name, &report);
+        let text = std::fs::read_to_string(out.join("table-mpc-nc1.md")).unwrap();
+        let found = text
+            .lines()
+            .map(|line| {
+                line.trim_matches('|')
+                    .split(" | ")
+                    .map(str::trim)
+                    .collect::<Vec<_>>()
+            })
+            .find(|cells| cells.first() == Some(&state.name) && cells.get(1) == Some(&"const:-0.2"))
+            .expect("the MPC row is in the table");
+        for (index, (cell, want)) in found.iter().zip(&expected).enumerate() {
+            if index != 7 && index != 8 {
+                assert_eq!(
+                    *cell,
+                    want.as_str(),
+                    "column {}",
+                    table::POLICY_HEADER[index]
+                );
+            }
+        }
+    }
     let _ = std::fs::remove_dir_all(&out);
 }

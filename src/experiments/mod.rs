@@ -5,8 +5,8 @@
 //! and the MPC (`N_c = 1, 2, 3`) from the fixed initial states of
 //! [`states::ALL`] under no disturbance, constant `±d_max` and a seeded
 //! random one, through the same closed loop as `sim` ([`trace`]), and writes
-//! markdown tables ([`table`]), SVG plots ([`plots`]) and the adversary
-//! study ([`adversary`]). MPC rows appear as soon as the controller can
+//! markdown tables ([`table`]), SVG plots ([`plots`], [`worst_case`]) and
+//! the adversary study ([`adversary`]). MPC rows appear as soon as the controller can
 //! build the MPC policy; until then they are listed as unavailable.
 
 pub mod adversary;
@@ -15,6 +15,7 @@ pub mod runs;
 pub mod states;
 pub mod table;
 pub mod trace;
+pub mod worst_case;
 mod write;
 
 use crate::exit::bad_input;

@@ -4,6 +4,7 @@ use super::adversary::{self, Study};
 use super::plots;
 use super::runs::{Plan, PolicyLabel, Run};
 use super::table;
+use super::worst_case;
 use anyhow::Context;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -11,6 +12,13 @@ use std::path::{Path, PathBuf};
 
 /// States whose time series and value plots are drawn.
 const DETAIL_STATES: [&str; 3] = ["q2-rim-facing-in", "x-rim-facing-out", "q2-heading-pi"];
+
+/// (state, disturbance) of the worst-case prediction plots.
+const WORST_CASE_RUNS: [(&str, &str); 3] = [
+    ("q2-rim-facing-in", "const:-0.2"),
+    ("x-rim-facing-out", "none"),
+    ("q2-heading-pi", "const:-0.2"),
+];
 
 /// One run in `results.json`.
 #[derive(Serialize)]
@@ -142,21 +150,79 @@ pub fn all(
             }
         }
     }
+    for (state, disturbance) in WORST_CASE_RUNS {
+        let Some(initial) = plan.states.iter().find(|s| s.name == state) else {
+            continue;
+        };
+        let Some(spec) = plan
+            .disturbances
+            .iter()
+            .find(|d| d.to_string() == disturbance)
+        else {
+            continue;
+        };
+        eprintln!("worst-case predictions: {state} under {disturbance}");
+        let x0 = shared::unicycle::Unicycle::state(initial.x, initial.y, initial.theta);
+        let data = worst_case::collect(plan.model, x0, *spec, plan.t_max_s)?;
+        let name = format!("plots/worst-case-{state}-{}.svg", file_safe(disturbance));
+        let title = format!("MPC Nc={} from {state}, {disturbance}", worst_case::NC);
+        worst_case::draw(&out.join(&name), params.delta, &title, &data)?;
+        files.push(PathBuf::from(name));
+    }
     let name = "plots/solve-times.svg";
     if plots::series::draw_solve_times(&out.join(name), policies, runs)? {
         files.push(PathBuf::from(name));
     }
+
+    let section = readme_section(plan, policies, runs, study.is_some());
+    save(out, "README-section.md", &section, &mut files)?;
 
     let index = index(plan, policies, missing, &files);
     save(out, "README.md", &index, &mut files)?;
     Ok(files)
 }
 
-const STUDY_NOTE: &str = "Along the closed loop of the MPC with the default adversary, every sampled state is also solved \
-with the strong adversary. `V underestimated`: samples where `V_strong > V_default` (the strong adversary found a worse \
-disturbance); the relative gap `(V_strong − V_default)/V_strong` is a lower bound on how much the default adversary \
-underestimates the worst-case cost of the strategy it chose. `control differs`: samples where the two MPCs would apply \
-different controls.\n";
+const STUDY_NOTE: &str = "Along the closed loop of the MPC with the default adversary, at every sample: \
+`V_default` is the value the default solve reports for its strategy `Λ_d`; `V_strong(Λ_d)` is the same strategy evaluated \
+against the strong adversary's scenario set (5 levels per control interval, 25 two-block tail signals, then a local \
+search over 16 tail segments). `V underestimated`: samples with `V_strong(Λ_d) > V_default`; the relative gap is \
+`(V_strong(Λ_d) − V_default) / V_strong(Λ_d)`. `unsafe Λ_d`: samples where a strong scenario drives the default's \
+strategy out of X or misses S (`V_strong(Λ_d) = +∞`). `control differs`: samples where the strong solve would apply a \
+different control. `mean V_strong(Λ_d) − V_strong`: what the default's choice costs, under the strong measure, against \
+the strong solve's own choice.\n";
+
+/// The "Results" section for the project README (pasted by hand; links are
+/// relative to the repository root).
+fn readme_section(plan: &Plan, policies: &[PolicyLabel], runs: &[Run], with_study: bool) -> String {
+    let headline: Vec<String> = plan
+        .disturbances
+        .iter()
+        .map(|d| d.to_string())
+        .filter(|d| d == "none" || d.starts_with("const:-"))
+        .collect();
+    let mut text = format!(
+        "## Results\n\n`minmax-mpc experiments` runs k_aux and the min–max MPC (N_c = 1, 2, 3) from {} fixed initial \
+states covering X0 (rim and interior, all quadrants, 180° turns, the strip |x| < ε0, headings near ±π) under no, \
+constant ±d_max and seeded random disturbance, with the paper's parameters (Section VI). Mean over the states:\n\n",
+        plan.states.len()
+    );
+    text.push_str(&table::aggregate_table(policies, &headline, runs));
+    text.push_str(
+        "\n![Closed-loop paths without disturbance](docs/results/plots/plane-none.svg)\n\n\
+Per-policy tables, all plots and the initial states: [docs/results/](docs/results/README.md); \
+per-state comparison: [summary](docs/results/summary.md)",
+    );
+    if with_study {
+        text.push_str(
+            "; default vs strong adversary: [adversary study](docs/results/adversary.md)",
+        );
+    }
+    text.push_str(
+        "; against do-mpc's multi-stage NMPC: [peer comparison](docs/results/peers.md) \
+(`benches/peers/`). Regenerate with `cargo run --release -- experiments`.\n",
+    );
+    text
+}
 
 /// `const:-0.2` → `const_-0.2`.
 pub fn file_safe(text: &str) -> String {

@@ -43,7 +43,7 @@ pub fn draw(
         .map_err(draw_error)?;
     let panels = body.split_evenly((rows, columns));
     let r = params.radius * 1.08;
-    for (panel, name) in panels.iter().zip(&names) {
+    for (index, (panel, name)) in panels.iter().zip(&names).enumerate() {
         let mut chart = ChartBuilder::on(panel)
             .caption(*name, ("sans-serif", 13))
             .margin(6)
@@ -85,6 +85,9 @@ pub fn draw(
             series
                 .label(policy.to_string())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+        }
+        if index > 0 {
+            continue; // one legend is enough: colours are the same in every panel
         }
         chart
             .configure_series_labels()

@@ -70,8 +70,31 @@ pub fn draw_state_and_control(
             .map_err(draw_error)?;
         for run in &chosen {
             let style = color(run.policy).stroke_width(2);
+            let points = value(run);
+            // θ is wrapped into [−π, π): break the line where it wraps
+            // instead of drawing a vertical jump across the panel.
+            let mut pieces: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+            for pair in points.windows(2) {
+                if let Some(last) = pieces.last_mut() {
+                    last.push(pair[0]);
+                }
+                if index == 2 && (pair[1].1 - pair[0].1).abs() > std::f64::consts::PI {
+                    pieces.push(Vec::new());
+                }
+            }
+            if let (Some(last), Some(end)) = (pieces.last_mut(), points.last()) {
+                last.push(*end);
+            }
+            let (first, rest) = pieces
+                .split_first()
+                .map_or((Vec::new(), &[][..]), |(f, r)| (f.clone(), r));
+            for piece in rest {
+                chart
+                    .draw_series(LineSeries::new(piece.iter().copied(), style))
+                    .map_err(draw_error)?;
+            }
             let series = chart
-                .draw_series(LineSeries::new(value(run), style))
+                .draw_series(LineSeries::new(first, style))
                 .map_err(draw_error)?;
             if index == 0 {
                 series
@@ -241,13 +264,15 @@ pub fn draw_solve_times(
                 ("sans-serif", 13),
             )
             .margin(5)
-            .x_label_area_size(22)
+            .x_label_area_size(35)
             .y_label_area_size(45)
             .build_cartesian_2d(range.clone(), 0.0..top)
             .map_err(draw_error)?;
         chart
             .configure_mesh()
             .x_desc("log10(solve time / µs)")
+            .y_desc("solves")
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .max_light_lines(0)
             .draw()
             .map_err(draw_error)?;
