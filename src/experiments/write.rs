@@ -258,7 +258,11 @@ fn index(
         let _ = writeln!(
             text,
             "| {} | {} | {} | {} | {} |",
-            s.name, s.x, s.y, s.theta, s.why
+            s.name,
+            s.x,
+            s.y,
+            s.theta,
+            s.why.replace('|', "\\|")
         );
     }
     text.push_str("\n## Files\n\n");
