@@ -188,6 +188,7 @@ pub struct Subscriptions {
     events: Subscription<Event>,
     event_publisher: Publisher<ipc::Service, Event, ()>,
     event_notifier: Notifier<ipc::Service>,
+    signalled_at_open: bool,
     node: Node<ipc::Service>,
 }
 
@@ -197,6 +198,11 @@ impl Subscriptions {
         let node = NodeBuilder::new()
             .create::<ipc::Service>()
             .map_err(|error| SubscribeError::Node(format!("{error:?}")))?;
+        // iceoryx2 installs its SIGINT/SIGTERM handler on the first check;
+        // do it before subscribing, so a launcher that sees the subscriber
+        // and stops the run at once cannot kill the recorder with the
+        // default signal action (the file would be left unfinished).
+        let signalled_at_open = node.wait(Duration::ZERO).is_err();
         let port_error = |port, error: &dyn Debug| SubscribeError::Port {
             port,
             service: names.events.clone(),
@@ -218,6 +224,7 @@ impl Subscriptions {
             events: Subscription::open(&node, &names.events, &EVENTS_QOS)?,
             event_publisher,
             event_notifier,
+            signalled_at_open,
             node,
         })
     }
@@ -283,6 +290,10 @@ impl Subscriptions {
             );
         }
         let mut stop_at: Option<Instant> = None;
+        if self.signalled_at_open {
+            self.drain_all(recording)?;
+            return Ok(StopReason::Signal);
+        }
         loop {
             // Samples already waiting (the state history on connect, or
             // everything that arrived while the previous batch was written).
