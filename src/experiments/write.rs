@@ -174,10 +174,11 @@ pub fn all(
         files.push(PathBuf::from(name));
     }
 
-    let section = readme_section(plan, policies, runs, study.is_some());
+    let peers = peer_summary(out);
+    let section = readme_section(plan, policies, runs, study.is_some(), peers.as_deref());
     save(out, "README-section.md", &section, &mut files)?;
 
-    let index = index(plan, policies, missing, &files);
+    let index = index(out, plan, policies, missing, &files);
     save(out, "README.md", &index, &mut files)?;
     Ok(files)
 }
@@ -193,7 +194,13 @@ the strong solve's own choice.\n";
 
 /// The "Results" section for the project README (pasted by hand; links are
 /// relative to the repository root).
-fn readme_section(plan: &Plan, policies: &[PolicyLabel], runs: &[Run], with_study: bool) -> String {
+fn readme_section(
+    plan: &Plan,
+    policies: &[PolicyLabel],
+    runs: &[Run],
+    with_study: bool,
+    peers: Option<&str>,
+) -> String {
     let headline: Vec<String> = plan
         .disturbances
         .iter()
@@ -221,7 +228,53 @@ per-state comparison: [summary](docs/results/summary.md)",
         "; against do-mpc's multi-stage NMPC: [peer comparison](docs/results/peers.md) \
 (`benches/peers/`). Regenerate with `cargo run --release -- experiments`.\n",
     );
+    if let Some(peers) = peers {
+        text.push('\n');
+        text.push_str(peers);
+    }
     text
+}
+
+/// One sentence from `peers.json` (written by `benches/peers/compare.py`),
+/// if it is in the output directory: do-mpc against our MPC `N_c = 2`.
+fn peer_summary(out: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(out.join("peers.json")).ok()?;
+    let json: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let (mut time_ratios, mut cost_ratios) = (Vec::new(), Vec::new());
+    let (mut runs, mut both_reached) = (0, 0);
+    for run in json["runs"].as_array()? {
+        let ours = &run["ours"]["MPC Nc=2"];
+        let peer = &run["do_mpc"];
+        let (Some(ours_p50), Some(peer_p50)) = (
+            ours["solve_us"]["p50"].as_f64(),
+            peer["solve_us"]["p50"].as_f64(),
+        ) else {
+            continue;
+        };
+        runs += 1;
+        if ours["reached"].as_bool() == Some(true) && peer["reached"].as_bool() == Some(true) {
+            both_reached += 1;
+        }
+        time_ratios.push(peer_p50 / ours_p50);
+        if let (Some(a), Some(b)) = (ours["cost"].as_f64(), peer["cost"].as_f64()) {
+            cost_ratios.push(b / a);
+        }
+    }
+    if runs == 0 {
+        return None;
+    }
+    let range = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
+    let (t_lo, t_hi) = range(&time_ratios);
+    let (c_lo, c_hi) = range(&cost_ratios);
+    Some(format!(
+        "Against do-mpc (continuous u in [−1, 1]², multi-stage scenarios, IPOPT) on {runs} runs: both reached Θ \
+in {both_reached}/{runs}; do-mpc's median solve time is {t_lo:.0}–{t_hi:.0}× ours (MPC N_c = 2) and its \
+closed-loop cost {c_lo:.3}–{c_hi:.3}× ours (its relaxed controls can turn while driving; ours are bang–bang).\n"
+    ))
 }
 
 /// `const:-0.2` → `const_-0.2`.
@@ -230,6 +283,7 @@ pub fn file_safe(text: &str) -> String {
 }
 
 fn index(
+    out: &Path,
     plan: &Plan,
     policies: &[PolicyLabel],
     missing: &[PolicyLabel],
@@ -266,12 +320,15 @@ fn index(
         );
     }
     text.push_str("\n## Files\n\n");
-    for file in files {
+    let peer_files = [Path::new("peers.md"), Path::new("peers.json")];
+    let peer_files = peer_files.into_iter().filter(|f| out.join(f).exists());
+    for file in files.iter().map(PathBuf::as_path).chain(peer_files) {
         let f = file.display();
         let _ = writeln!(text, "- [{f}]({f})");
     }
     text.push_str(
-        "\nRegenerate: `cargo run --release -- experiments` (or `--quick` for a reduced run).\n",
+        "\nRegenerate: `cargo run --release -- experiments` (`--quick --out DIR` for a reduced run; \
+`peers.*` come from `benches/peers/compare.py`).\n",
     );
     text
 }
