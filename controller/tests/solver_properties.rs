@@ -158,6 +158,7 @@ fn nc1_and_nc2_equal_brute_force_and_returned_lambda_reproduces_the_value() {
         let mut solver = Solver::new(m, settings).unwrap();
         let mut improved = 0;
         for x in random_states(if nc == 1 { 60 } else { 40 }, 7 + nc as u64, 1.0) {
+            solver.reset_warm_start();
             let r = solver.solve(&x, None).unwrap().clone();
             let brute = brute_force(&m, &scenarios, &x);
             assert!(
@@ -214,6 +215,7 @@ fn lp_agrees_with_random_lambdas_on_realisable_patterns() {
             .collect();
         seen.insert(pattern);
     }
+    let mut realisable_count = 0;
     for code in 0..32usize {
         let pattern: Vec<bool> = (0..5).map(|i| code >> i & 1 == 1).collect();
         let aux: Vec<f64> = states.iter().map(|x| m.sigma_aux(x)[0]).collect();
@@ -222,17 +224,25 @@ fn lp_agrees_with_random_lambdas_on_realisable_patterns() {
             .map(|&p| if p { 1.0 } else { -1.0 })
             .collect();
         let found = lp.separating_row(&states, &aux, &signs, 1e-7, 1e4);
-        if seen.contains(&pattern) {
-            let (o, g) = found.expect("a random Λ realises it");
+        if let Some((o, g)) = found {
+            realisable_count += 1;
             for (x, s) in states.iter().zip(&signs) {
-                assert!(
-                    s * (aux.iter().sum::<f64>() * 0.0 + m.sigma_aux(x)[0] + o + g.dot(x)) > 0.0
-                );
+                assert!(s * (m.sigma_aux(x)[0] + o + g.dot(x)) > 0.0);
             }
         }
+        assert!(
+            found.is_some() || !seen.contains(&pattern),
+            "{pattern:?} has a random witness"
+        );
     }
-    // Five states in general position: every pattern is realisable.
-    assert_eq!(seen.len(), 32);
+    // Five points cannot be shattered by affine half-spaces of ℝ³ (VC
+    // dimension 4): some patterns are unrealisable, and the LP finds at
+    // least every pattern the random rows produced.
+    println!(
+        "realisable patterns: LP {realisable_count}, random rows {}",
+        seen.len()
+    );
+    assert!(realisable_count >= seen.len() && realisable_count < 32);
 }
 
 #[test]
@@ -387,6 +397,7 @@ fn the_strong_adversary_finds_at_least_the_default_worst_case() {
     let mut strong = Solver::new(m, SolverSettings::strong_adversary(2)).unwrap();
     let mut ratios = Vec::new();
     for x in random_states(10, 21, 1.0) {
+        default.reset_warm_start();
         let r = default.solve(&x, None).unwrap().clone();
         let under_strong = strong.evaluate(&x, &r.lambdas);
         assert!(

@@ -28,13 +28,16 @@ use shared::model::{k_lambda, Lambda, State};
 /// other control with the budget tightened to that value. Returns the
 /// value of the first assignment, with the budget it was computed under
 /// (`+∞` if it reached the budget), or `None` if the deadline passed or
-/// some node has no control below the budget (nothing to find).
+/// some node has no control below the budget (nothing to find). `known`:
+/// the slot of `ws.root_cache` holding the first pass's values (stage 1
+/// nodes are the branch levels of `x_t`, in order).
 pub(crate) fn fill_q<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     ws: &mut Workspace<N, M, P>,
     stage: usize,
     fixed: f64,
     budget: f64,
+    known: Option<usize>,
 ) -> Option<f64>
 where
     D: SolverModel<N, M, P>,
@@ -53,7 +56,15 @@ where
             .index_of(&k_lambda(&ctx.design, &lambda, &node.state))
             .unwrap_or(0);
         ws.trial[n] = c;
-        let q = if first < budget {
+        let q = if let Some(slot) = known {
+            // Already evaluated this solve (same first control, Λ2 = 0).
+            let q = ws.root_cache[slot].1[n];
+            if q < budget {
+                q
+            } else {
+                f64::INFINITY
+            }
+        } else if first < budget {
             control_value(
                 ctx,
                 ws,

@@ -160,9 +160,11 @@ where
         &self.result
     }
 
-    /// Forgets the previous solution (no warm start on the next solve).
+    /// Forgets the previous solution (no warm start and no decrease
+    /// reference on the next solve).
     pub fn reset_warm_start(&mut self) {
         self.ws.has_prev = false;
+        self.ws.reference = f64::INFINITY;
     }
 
     /// Capacity of every buffer (workspace and result), to check that
@@ -194,7 +196,15 @@ where
             });
         }
         let x = self.ctx.design.normalize_state(x);
-        search::run(&self.ctx, &mut self.ws, &mut self.result, &x, deadline);
+        let enforce = self.settings.enforce_decrease;
+        search::run(
+            &self.ctx,
+            &mut self.ws,
+            &mut self.result,
+            &x,
+            deadline,
+            enforce,
+        );
         Ok(&self.result)
     }
 

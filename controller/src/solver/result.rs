@@ -90,6 +90,12 @@ pub struct SolveResult<const N: usize, const M: usize, const P: usize> {
     /// The control-horizon branch states of the returned strategy and the
     /// control it gives at each.
     pub branch_nodes: Vec<BranchNode<N, M>>,
+    /// The value of the best strategy the search found. Equal to `value`
+    /// unless `kept_plan`.
+    pub optimum: f64,
+    /// The optimum would have broken the decrease `V ≤ V_prev − ∫L`, so the
+    /// previous plan (shifted strategy or `k_aux`) was kept instead.
+    pub kept_plan: bool,
     /// Work counts.
     pub counts: SolveCounts,
     /// Wall time, microseconds.
@@ -107,6 +113,8 @@ impl<const N: usize, const M: usize, const P: usize> SolveResult<N, M, P> {
             value: f64::INFINITY,
             value_kaux: f64::INFINITY,
             lower_bound: None,
+            optimum: f64::INFINITY,
+            kept_plan: false,
             worst_disturbance: Vec::with_capacity(np),
             predicted_states: Vec::with_capacity(np + 1),
             branch_nodes: Vec::with_capacity(nodes),

@@ -42,6 +42,7 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
     result: &mut SolveResult<N, M, P>,
     x: &State<N>,
     deadline: Option<Instant>,
+    enforce_decrease: bool,
 ) where
     D: SolverModel<N, M, P>,
 {
@@ -53,12 +54,18 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
 
     // 1. Λ = 0.
     ws.lambdas.fill(Lambda::zero());
+    ws.root_cache[0].0 = None;
+    ws.root_cache[1].0 = None;
+    ws.capture_root = true;
     let value_kaux = strategy_value(ctx, ws, 0, x, 0.0, f64::INFINITY);
+    ws.capture_root = false;
+    cache_root(ctx, ws, x, 0, value_kaux);
     let mut best = value_kaux;
     ws.best_lambdas.fill(Lambda::zero());
     ws.deadline = deadline;
     let mut exact = true;
     let mut lower_bound = None;
+    let mut fallback = best;
 
     if !ctx.design.in_target(x) {
         // 2. Warm start: the previous strategy shifted by one interval.
@@ -70,12 +77,19 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
                     Lambda::zero()
                 };
             }
+            ws.capture_root = ctx.nc == 2;
             let value = strategy_value(ctx, ws, 0, x, 0.0, best);
+            ws.capture_root = false;
+            if ctx.nc == 2 {
+                cache_root(ctx, ws, x, 1, value);
+            }
             if value < best {
                 best = value;
                 ws.best_lambdas.copy_from_slice(&ws.lambdas);
             }
         }
+        ws.fallback_lambdas.copy_from_slice(&ws.best_lambdas);
+        fallback = best;
         // 3. Stages 1 and 2.
         best = first_stages(ctx, ws, x, best, &mut exact);
         // Later stages, one at a time.
@@ -112,7 +126,17 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
             _ => SolveStatus::Optimal,
         }
     };
+    let optimum = best;
+    let kept_plan = keep_plan(ctx, ws, x, optimum, fallback, enforce_decrease);
+    if kept_plan {
+        best = fallback;
+        ws.best_lambdas.copy_from_slice(&ws.fallback_lambdas);
+    }
     record(ctx, ws, result, x, best);
+    result.optimum = optimum;
+    result.kept_plan = kept_plan;
+    ws.prev_state = *x;
+    ws.prev_control = result.control;
     result.status = status;
     result.value_kaux = value_kaux;
     result.lower_bound = lower_bound;
@@ -120,6 +144,60 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
     result.solve_time_us = start.elapsed().as_secs_f64() * 1e6;
     ws.prev_lambdas.copy_from_slice(&ws.best_lambdas);
     ws.has_prev = best.is_finite();
+}
+
+/// Keeps the stage-0 values just captured if the evaluation was complete.
+fn cache_root<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    slot: usize,
+    value: f64,
+) where
+    D: SolverModel<N, M, P>,
+{
+    if value.is_finite() && !ctx.design.in_target(x) {
+        let c = ctx.index_of(&k_lambda(&ctx.design, &ws.lambdas[0], x));
+        let (vals, cache) = (&ws.root_vals, &mut ws.root_cache[slot]);
+        cache.1.copy_from_slice(vals);
+        cache.0 = c;
+    }
+}
+
+/// The decrease rule: `B ← B − ∫L` over the last interval (the least
+/// running cost of the applied control over the branch levels), then keep
+/// the previous plan if the optimum is above `B`. Updates `B`.
+fn keep_plan<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    optimum: f64,
+    fallback: f64,
+    enforce: bool,
+) -> bool
+where
+    D: SolverModel<N, M, P>,
+{
+    if !enforce || !ws.reference.is_finite() || !optimum.is_finite() || ctx.design.in_target(x) {
+        ws.reference = optimum;
+        return false;
+    }
+    let (state, control) = (ws.prev_state, ws.prev_control);
+    let mut spent = f64::INFINITY;
+    for d in &ctx.branch_d {
+        spent = spent.min(match interval(ctx, ws, &state, &control, d) {
+            Interval::Next(_, cost) => cost,
+            _ => 0.0,
+        });
+    }
+    let reference = ws.reference - spent;
+    if optimum <= reference + 1e-9 * reference.abs().max(1.0) || !fallback.is_finite() {
+        ws.reference = optimum;
+        false
+    } else {
+        ws.reference = reference.min(fallback);
+        true
+    }
 }
 
 /// Stage 1 (and, for `N_c ≥ 2`, the exact stage-2 assignment) with later
@@ -162,7 +240,8 @@ where
             continue;
         }
         // (Λ1, 0, …): k_aux from stage 2 on — realisable, a first bound.
-        let Some(first) = fill_q(ctx, ws, 1, fixed, best) else {
+        let known = (0..2).find(|&slot| ws.root_cache[slot].0 == Some(c));
+        let Some(first) = fill_q(ctx, ws, 1, fixed, best, known) else {
             continue;
         };
         if first < best {
@@ -208,7 +287,7 @@ where
     };
     // A hair above the incumbent so that its own Q values stay finite.
     let budget = best + 1e-9 * best.abs().max(1.0);
-    if fill_q(ctx, ws, stage, fixed, budget).is_none() {
+    if fill_q(ctx, ws, stage, fixed, budget, None).is_none() {
         return best;
     }
     reset_cache(ws);

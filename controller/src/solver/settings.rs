@@ -22,7 +22,7 @@ pub const MAX_LEVELS: usize = 9;
 pub const MAX_TAIL_BLOCKS: usize = 6;
 
 /// How the solver is configured. Build from a preset
-/// ([`SolverSettings::DEFAULT`], [`SolverSettings::STRONG`]) and adjust
+/// ([`SolverSettings::default_adversary`], [`SolverSettings::strong_adversary`]) and adjust
 /// fields; [`crate::solver::Solver::new`] validates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SolverSettings {
@@ -49,12 +49,17 @@ pub struct SolverSettings {
     pub sign_margin: f64,
     /// Bound `B` on every entry of `Λ` in the realisability LP. Default 1e4.
     pub lambda_bound: f64,
+    /// Enforce the decrease of Lemma 4.4 across solves: apply the optimum
+    /// only if `V* ≤ V_prev − ∫L` (estimated over the branch levels);
+    /// otherwise keep the previous plan (shifted strategy or `k_aux`,
+    /// whichever is cheaper). Default `true` (docs/solver.md §5).
+    pub enforce_decrease: bool,
 }
 
 impl SolverSettings {
-    /// The default adversary: 3 levels per control interval, 4 two-block
-    /// tail signals (each half at `d_min` or `d_max`), no local search.
-    pub const DEFAULT: Self = Self {
+    /// Common values of the presets (the level lists are filled in by the
+    /// preset functions: a `const` cannot hold a non-empty `Vec`).
+    const BASE: Self = Self {
         control_steps: 2,
         branch_levels: Vec::new(),
         tail_levels: Vec::new(),
@@ -62,16 +67,17 @@ impl SolverSettings {
         local_search_segments: 0,
         sign_margin: 1e-7,
         lambda_bound: 1e4,
+        enforce_decrease: true,
     };
 
-    /// The default preset with its level lists filled in (a `const` cannot
-    /// hold a non-empty `Vec`).
+    /// The default adversary: 3 levels per control interval, 4 two-block
+    /// tail signals (each half at `d_min` or `d_max`), no local search.
     pub fn default_adversary(control_steps: usize) -> Self {
         Self {
             control_steps,
             branch_levels: vec![-1.0, 0.0, 1.0],
             tail_levels: vec![-1.0, 1.0],
-            ..Self::DEFAULT
+            ..Self::BASE
         }
     }
 
@@ -86,7 +92,7 @@ impl SolverSettings {
             tail_levels: vec![-1.0, -0.5, 0.0, 0.5, 1.0],
             tail_blocks: 2,
             local_search_segments: 16,
-            ..Self::DEFAULT
+            ..Self::BASE
         }
     }
 

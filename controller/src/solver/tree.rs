@@ -74,6 +74,9 @@ where
                 f64::INFINITY
             }
         };
+        if stage == 0 && ws.capture_root {
+            ws.root_vals[level] = value;
+        }
         if value == f64::INFINITY {
             return value;
         }

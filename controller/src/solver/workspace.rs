@@ -39,6 +39,14 @@ pub(crate) struct Workspace<const N: usize, const M: usize, const P: usize> {
     /// The previous solve's strategy (warm start).
     pub prev_lambdas: Vec<Lambda<M, N>>,
     pub has_prev: bool,
+    /// The plan kept when the optimum breaks the decrease (see `search`).
+    pub fallback_lambdas: Vec<Lambda<M, N>>,
+    /// The decrease reference `B` (`+∞` before the first solve).
+    pub reference: f64,
+    /// The previous solve's state and applied control (for `∫L` of the
+    /// interval since).
+    pub prev_state: State<N>,
+    pub prev_control: shared::model::Control<M>,
     /// Branch nodes of the stage being optimised.
     pub nodes: Vec<Node<N>>,
     /// `Q[node · 2^M + control]`: worst-case value of a control at a node.
@@ -62,6 +70,12 @@ pub(crate) struct Workspace<const N: usize, const M: usize, const P: usize> {
     pub ls_states: Vec<State<N>>,
     pub ls_acc: Vec<f64>,
     pub ls_end: usize,
+    /// Capture the per-level values of stage 0 into `root_vals`.
+    pub capture_root: bool,
+    pub root_vals: Vec<f64>,
+    /// Stage-0 per-level values of `(c, Λ2 = 0, 0, …)` strategies already
+    /// evaluated this solve (`Λ = 0` and the warm start), by first control.
+    pub root_cache: [(Option<ControlIndex>, Vec<f64>); 2],
     /// The model's scratch for consecutive `k_aux` intervals.
     pub aux_memo: super::model::AuxMemo,
     /// Recording pass: track the worst leaf.
@@ -91,6 +105,10 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             best_lambdas: vec![Lambda::zero(); ctx.nc],
             prev_lambdas: vec![Lambda::zero(); ctx.nc],
             has_prev: false,
+            fallback_lambdas: vec![Lambda::zero(); ctx.nc],
+            reference: f64::INFINITY,
+            prev_state: State::<N>::zeros(),
+            prev_control: shared::model::Control::<M>::zeros(),
             nodes: Vec::with_capacity(nodes),
             q: vec![f64::INFINITY; nodes * controls],
             trial: vec![0; nodes],
@@ -107,6 +125,12 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             ls_states: vec![State::<N>::zeros(); tail + 1],
             ls_acc: vec![0.0; tail + 1],
             ls_end: tail,
+            capture_root: false,
+            root_vals: vec![0.0; ctx.branch_d.len()],
+            root_cache: [
+                (None, vec![0.0; ctx.branch_d.len()]),
+                (None, vec![0.0; ctx.branch_d.len()]),
+            ],
             aux_memo: Default::default(),
             recording: false,
             path: vec![0; ctx.nc],
@@ -132,6 +156,9 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             + self.leaf_signal.capacity()
             + self.ls_states.capacity()
             + self.rec_tail.capacity()
+            + self.root_vals.capacity()
+            + self.root_cache[0].1.capacity()
+            + self.root_cache[1].1.capacity()
     }
 
     /// `true` once the deadline has passed (sticky within a solve).
