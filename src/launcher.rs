@@ -106,8 +106,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     recorder_args.extend(["--run-id".into(), scenario.run_id.clone()]);
     recorder_args.extend(["--output".into(), path_arg(&files.mcap)]);
     recorder_args.extend(["--scenario".into(), path_arg(&files.scenario)]);
+    // Subscribers that exist already (tools, tests) must not be mistaken
+    // for the recorder.
+    let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;
     let mut recorder = ChildProcess::spawn("recorder", &recorder_args)?;
-    wait_for_recorder(&node, &names, &mut recorder)?;
+    wait_for_recorder(&node, &names, &mut recorder, others)?;
 
     let params = scenario.params();
     let mut progress = Progress::open(&node, &names, params, args.quiet || args.json)?;
@@ -211,11 +214,12 @@ fn wait_for_recorder(
     node: &shared::contract::ports::IpcNode,
     names: &ServiceNames,
     recorder: &mut ChildProcess,
+    others: usize,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
     loop {
         let (subscribers, _) = port_counts::<StateSample>(node, &names.state, &STATE_QOS)?;
-        if subscribers > 0 {
+        if subscribers > others {
             return Ok(());
         }
         if let Some(status) = recorder.poll() {

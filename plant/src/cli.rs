@@ -17,6 +17,9 @@ use shared::unicycle::Unicycle;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// How long the plant keeps its ports open after the final sample.
+pub const FINAL_LINGER: std::time::Duration = std::time::Duration::from_millis(300);
+
 /// Command-line arguments of the `plant` process.
 #[derive(Debug, Clone, Args)]
 pub struct PlantArgs {
@@ -35,6 +38,10 @@ pub struct PlantArgs {
     /// Include every IPC latency in the statistics file.
     #[arg(long)]
     pub stats_raw: bool,
+    /// Keep running inside Θ until t-max (benchmarks: a fixed number of
+    /// samples).
+    #[arg(long)]
+    pub ignore_target: bool,
 }
 
 fn parse_mode(text: &str) -> Result<ClockMode, String> {
@@ -65,6 +72,7 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
         max_steps: (scenario.t_max / delta).ceil() as u64,
         watchdog_timeout_s: scenario.watchdog_timeout_s(),
         raw_latencies: args.stats_raw,
+        ignore_target: args.ignore_target,
     };
     let lockstep = scenario.mode == ClockMode::Lockstep;
     let mut plant = Plant::new(
@@ -84,7 +92,7 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
     } else {
         realtime::run(&mut plant)?;
     }
-    let stats = plant.finish();
+    let stats = plant.finish(FINAL_LINGER);
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats)?;
         std::fs::write(path, text)

@@ -80,6 +80,11 @@ pub struct PlantStats {
     pub ipc_latency_us: Option<Percentiles>,
     /// The controller's compute time per answered sample, microseconds.
     pub compute_us: Option<Percentiles>,
+    /// Wall time from the first sample to the end of the run, seconds.
+    pub wall_s: f64,
+    /// CPU time (user + system) of the plant process, seconds (Linux
+    /// `/proc/self/stat`; 0 where unavailable).
+    pub cpu_s: f64,
     /// Raw IPC latencies, microseconds (only with `--stats-raw`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub ipc_latency_raw_us: Vec<f64>,
@@ -123,6 +128,34 @@ impl LatencyLog {
         }
         stats.ipc_latency_us = Percentiles::of(&mut self.ipc_us);
     }
+}
+
+/// CPU time (user + system) of this process, seconds, from
+/// `/proc/self/stat` (fields 14 and 15, in clock ticks of 1/100 s, the
+/// Linux default); 0 if unavailable.
+pub fn process_cpu_seconds() -> f64 {
+    cpu_seconds_of("self")
+}
+
+/// CPU time of process `pid` (or `"self"`), seconds; 0 if unavailable.
+pub fn cpu_seconds_of(pid: &str) -> f64 {
+    let Ok(text) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return 0.0;
+    };
+    // The command name (field 2) may contain spaces; fields after it start
+    // after the last ')'.
+    let Some(rest) = text.rfind(')').map(|i| &text[i + 1..]) else {
+        return 0.0;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // After ')': state is field 3, so utime (14) is index 11, stime (15) 12.
+    (ticks(11) + ticks(12)) / 100.0
 }
 
 #[cfg(test)]

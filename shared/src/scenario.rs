@@ -35,9 +35,9 @@ pub const NC_MAX: usize = LAMBDA_CAPACITY / 8;
 #[serde(rename_all = "lowercase")]
 pub enum ScenarioPolicy {
     /// The auxiliary law `k_aux`.
-    #[default]
     Kaux,
-    /// The robust min–max MPC.
+    /// The robust min–max MPC (default).
+    #[default]
     Mpc,
 }
 

@@ -40,7 +40,7 @@ pub struct RunArgs {
     /// -0.7071,0.7071,-0.7854.
     #[arg(long, allow_hyphen_values = true)]
     pub x0: Option<String>,
-    /// Feedback policy (default: kaux until the MPC is available).
+    /// Feedback policy (default mpc).
     #[arg(long, value_enum)]
     pub policy: Option<PolicyKind>,
     /// Control horizon `N_c` in intervals (MPC only; default 2).

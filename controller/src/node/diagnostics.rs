@@ -1,9 +1,18 @@
-//! Filling the diagnostics payload from a decision (reused buffer, no
-//! allocation per sample).
+//! Filling the diagnostics payload from a decision and, for the MPC, the
+//! full result of the last solve (Λ of every interval of the horizon and
+//! the worst-case predicted states). Writes into a reused buffer: no
+//! allocation per sample.
 
 use crate::policy::{Decision, Policy, PolicyKind};
-use shared::contract::{Diagnostics, StateSample};
+use shared::contract::{
+    Diagnostics, StateSample, LAMBDA_CAPACITY, PREDICTION_CAPACITY, STATE_CAPACITY,
+};
 use shared::unicycle::Unicycle;
+
+/// `f64`s per control component per interval: offset plus 3 gains.
+const ROW_LEN: usize = 4;
+/// Control components.
+const M: usize = 2;
 
 /// Writes what the policy reported for `sample` into `out`.
 pub fn fill(
@@ -13,7 +22,7 @@ pub fn fill(
     policy: &Policy<Unicycle>,
 ) {
     *out = Diagnostics::empty(sample.sequence, sample.time_s);
-    out.control_dim = 2;
+    out.control_dim = M as u32;
     out.state_dim = 3;
     out.policy = match policy.config().kind {
         PolicyKind::Kaux => 0,
@@ -28,4 +37,24 @@ pub fn fill(
         }
         None => out.set_solve_status("kaux"),
     }
+    let Some(result) = policy.last_solve() else {
+        return;
+    };
+    let intervals = result.lambdas.len().min(LAMBDA_CAPACITY / (M * ROW_LEN));
+    for (i, lambda) in result.lambdas.iter().take(intervals).enumerate() {
+        for j in 0..M {
+            let base = (i * M + j) * ROW_LEN;
+            out.lambda[base] = lambda.offset[j];
+            for c in 0..3 {
+                out.lambda[base + 1 + c] = lambda.gain[(j, c)];
+            }
+        }
+    }
+    out.lambda_intervals = intervals as u32;
+    out.lambda_row_len = ROW_LEN as u32;
+    let predicted = result.predicted_states.len().min(PREDICTION_CAPACITY);
+    for (i, x) in result.predicted_states.iter().take(predicted).enumerate() {
+        out.prediction[i * STATE_CAPACITY..i * STATE_CAPACITY + 3].copy_from_slice(x.as_slice());
+    }
+    out.prediction_len = predicted as u32;
 }

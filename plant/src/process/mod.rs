@@ -59,6 +59,8 @@ pub struct PlantSettings {
     pub watchdog_timeout_s: f64,
     /// Keep every IPC latency in the stats.
     pub raw_latencies: bool,
+    /// Do not end the run in Θ (benchmarks: a fixed number of samples).
+    pub ignore_target: bool,
 }
 
 /// The simulator, its ports and its counters.
@@ -70,6 +72,7 @@ pub struct Plant<'a> {
     stats: PlantStats,
     latencies: LatencyLog,
     lockstep: bool,
+    started: std::time::Instant,
     /// Flags describing the control held over the previous interval.
     previous_interval_flags: u32,
     left_x: bool,
@@ -113,11 +116,14 @@ impl<'a> Plant<'a> {
                 round_trip_us: None,
                 ipc_latency_us: None,
                 compute_us: None,
+                wall_s: 0.0,
+                cpu_s: 0.0,
                 ipc_latency_raw_us: Vec::new(),
             },
             latencies: LatencyLog::with_capacity(settings.max_steps.min(1 << 22) as usize + 1),
             sim,
             lockstep,
+            started: std::time::Instant::now(),
             previous_interval_flags: 0,
             left_x: false,
         }
@@ -145,7 +151,7 @@ impl<'a> Plant<'a> {
         if self.left_x {
             flags |= state_flags::LEFT_X | state_flags::FINAL;
             outcome = Some(Outcome::LeftX);
-        } else if model.in_target(self.sim.state()) {
+        } else if !self.settings.ignore_target && model.in_target(self.sim.state()) {
             flags |= state_flags::IN_TARGET | state_flags::FINAL;
             outcome = Some(Outcome::Reached);
         } else if self.sim.interval() >= self.settings.max_steps {
@@ -153,6 +159,11 @@ impl<'a> Plant<'a> {
             outcome = Some(Outcome::TimeLimit);
         }
         (flags, outcome)
+    }
+
+    /// Restarts the wall clock of the statistics (when the run starts).
+    pub fn mark_start(&mut self) {
+        self.started = std::time::Instant::now();
     }
 
     /// Publishes the current sample; returns the outcome if it is the final one.
@@ -275,15 +286,24 @@ impl<'a> Plant<'a> {
         &self.settings
     }
 
-    /// Ends the run: summarises the latencies and returns the report.
-    pub fn finish(mut self) -> PlantStats {
+    /// Ends the run: summarises the latencies, reports them, keeps the
+    /// ports open for `linger` (unless interrupted: a subscriber cannot read
+    /// the samples of a publisher that has gone, so this gives the recorder
+    /// and the launcher time to read the final sample) and returns the
+    /// report.
+    pub fn finish(mut self, linger: Duration) -> PlantStats {
         let raw = self.settings.raw_latencies;
+        self.stats.wall_s = self.started.elapsed().as_secs_f64();
+        self.stats.cpu_s = crate::stats::process_cpu_seconds();
         self.latencies.summarize_into(&mut self.stats, raw);
         self.event(
             EventLevel::Info,
             EventCode::Stopping,
             &summary_text(&self.stats),
         );
+        if self.stats.outcome != Outcome::Interrupted {
+            self.sleep(linger);
+        }
         self.stats
     }
 }

@@ -17,6 +17,11 @@ use std::time::{Duration, Instant};
 /// Lateness, as a fraction of δ, beyond which a sample counts as an overrun.
 pub const OVERRUN_TOLERANCE: f64 = 0.1;
 
+/// The last stretch before a deadline is slept with `nanosleep` (precise)
+/// rather than on the event service (whose timeout rounds up to the next
+/// millisecond); a command that arrives in it is picked up at the deadline.
+const FINE_WAIT: Duration = Duration::from_millis(1);
+
 /// Overrun events are reported for the first this many, then every 100th.
 const OVERRUN_EVENTS_IN_FULL: u64 = 10;
 
@@ -28,6 +33,7 @@ pub fn run(plant: &mut Plant<'_>) -> Result<(), PortIoError> {
     let delta = plant.sim().model().params().delta;
     let mut watchdog = Watchdog::<2>::new(plant.settings().watchdog_timeout_s, delta);
     let start = Instant::now();
+    plant.mark_start();
     let instant_of = |k: u64| start + Duration::from_secs_f64(k as f64 * delta);
     loop {
         let k = plant.sim().interval();
@@ -47,9 +53,17 @@ pub fn run(plant: &mut Plant<'_>) -> Result<(), PortIoError> {
             if now >= deadline {
                 break;
             }
-            // An error here is a signal or a broken event service; either
-            // way the termination check below decides.
-            let _ = plant.ports().command.wait(deadline - now);
+            let remaining = deadline - now;
+            if remaining > FINE_WAIT {
+                // Sleep on the command events until shortly before the
+                // deadline (the epoll timeout rounds up to whole ms). An
+                // error here is a signal or a broken event service; either
+                // way the termination check below decides.
+                let _ = plant.ports().command.wait_epoll(remaining - FINE_WAIT);
+            } else {
+                // The last stretch is a precise (signal-aware) nanosleep.
+                plant.sleep(remaining);
+            }
             if plant.terminated() {
                 return Ok(());
             }
@@ -92,7 +106,7 @@ fn note_lateness(plant: &mut Plant<'_>, lateness: Duration, delta: f64) {
     if lateness_s > OVERRUN_TOLERANCE * delta {
         stats.overruns += 1;
         let overruns = stats.overruns;
-        if overruns <= OVERRUN_EVENTS_IN_FULL || overruns % 100 == 0 {
+        if overruns <= OVERRUN_EVENTS_IN_FULL || overruns.is_multiple_of(100) {
             plant.event(
                 EventLevel::Warn,
                 EventCode::DeadlineOverrun,

@@ -20,8 +20,15 @@ use std::fmt::Debug;
 use std::time::Duration;
 use thiserror::Error;
 
+/// Waits shorter than this are a non-blocking check (see [`Receiver::wait`]).
+pub const MIN_WAIT: Duration = Duration::from_micros(1);
+
 /// The iceoryx2 node type every process of this project uses.
 pub type IpcNode = Node<ipc::Service>;
+
+/// The trait every payload implements (re-exported so users of these
+/// helpers need no direct iceoryx2 dependency).
+pub use iceoryx2::prelude::ZeroCopySend;
 
 /// A topic cannot be opened.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -339,13 +346,45 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// early (with or without an error) on a termination signal, so the
     /// caller must check for termination after each call.
     pub fn wait(&self, timeout: Duration) -> Result<(), PortIoError> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map(|_| ())
-            .map_err(|e| PortIoError::Wait {
-                name: self.name.clone(),
-                reason: reason(e),
-            })
+        // A zero timeout would block forever in the socket-based event
+        // (SO_RCVTIMEO 0 means "no timeout"): poll once instead.
+        let result = if timeout < MIN_WAIT {
+            self.listener.try_wait(|_| {})
+        } else {
+            self.listener.timed_wait(|_| {}, timeout)
+        };
+        result.map(|_| ()).map_err(|e| PortIoError::Wait {
+            name: self.name.clone(),
+            reason: reason(e),
+        })
+    }
+
+    /// Like [`Receiver::wait`], but with a millisecond-accurate timeout:
+    /// the socket timeout of `wait` is rounded to kernel ticks (it can wake
+    /// several milliseconds late), while this waits in an epoll-based
+    /// WaitSet whose timeout is rounded *up* to the next millisecond. Use it
+    /// for deadlines and keep a 1 ms margin (see the plant's realtime loop).
+    pub fn wait_epoll(&self, timeout: Duration) -> Result<(), PortIoError> {
+        let wait_error = |e: &dyn Debug| PortIoError::Wait {
+            name: self.name.clone(),
+            reason: reason(e),
+        };
+        if timeout < MIN_WAIT {
+            return self.wait(timeout);
+        }
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| wait_error(&e))?;
+        let guard = waitset
+            .attach_notification(&self.listener)
+            .map_err(|e| wait_error(&e))?;
+        let result = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
+            .map_err(|e| wait_error(&e));
+        drop(guard);
+        // Consume the notification so the socket is not readable next time.
+        self.listener.try_wait(|_| {}).map_err(|e| wait_error(&e))?;
+        result.map(|_| ())
     }
 
     /// Publishers currently attached to the service.

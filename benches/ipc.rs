@@ -1,0 +1,313 @@
+//! IPC benchmark of the three-process system (prints numbers, asserts none).
+//!
+//! `cargo bench --bench ipc` (add `-- --samples N` to change the realtime
+//! sample count, default 10 000). It measures, on this machine, in one run:
+//!
+//! 1. **Baseline**: a minimal iceoryx2 ping-pong between this process and a
+//!    copy of itself — a 96-byte sample out, a 72-byte answer back, both
+//!    sides sleeping on event services exactly as plant and controller do,
+//!    paced at the same δ with absolute deadlines.
+//! 2. **Realtime**: `plant` and `controller` processes (k_aux, δ = 5 ms,
+//!    `--ignore-target` so the run lasts N samples): the plant's
+//!    state→command round trip minus the controller's compute time (the IPC
+//!    overhead alone), p50/p99/max; deadline overruns; CPU % per process.
+//! 3. **Lockstep**: samples per second for `N_c = 1` and `2` (the MPC if
+//!    this build has it, else k_aux) and the real-time factor.
+//!
+//! The report ends with the overhead ratio to the baseline.
+
+use shared::contract::ports::{create_node, sleep, IpcNode, Receiver, Sender};
+use shared::contract::{Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QOS};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Process, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
+const DELTA_S: f64 = 0.005;
+
+fn main() {
+    if std::env::var("MMPC_BENCH_ROLE").as_deref() == Ok("pong") {
+        pong(&std::env::var("MMPC_BENCH_RUN").unwrap_or_default());
+        return;
+    }
+    let args: Vec<String> = std::env::args().collect();
+    let samples: u64 = args
+        .iter()
+        .position(|a| a == "--samples")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    let dir = std::env::temp_dir().join(format!("mmpc-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+
+    println!("IPC bench: {samples} samples at δ = {} ms", DELTA_S * 1e3);
+    let baseline = ping_pong(samples);
+    println!(
+        "baseline ping-pong (event-driven, paced):   RTT µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % ping {:.1} pong {:.1}",
+        baseline.p50, baseline.p99, baseline.max, baseline.cpu_a, baseline.cpu_b
+    );
+    let ours = realtime(&dir, samples);
+    println!(
+        "plant⇄controller realtime (IPC only):       lat µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % plant {:.1} controller {:.1}",
+        ours.p50, ours.p99, ours.max, ours.cpu_a, ours.cpu_b
+    );
+    println!(
+        "  round trip incl. compute µs: p50 {:.1} p99 {:.1}; deadline overruns {} of {} (>0.1 δ late), max lateness {:.0} µs",
+        ours.rtt_p50, ours.rtt_p99, ours.overruns, ours.samples, ours.max_lateness_us
+    );
+    println!(
+        "overhead ratio to baseline: p50 {:.2}×, p99 {:.2}× (target p99 ≤ 2×)",
+        ours.p50 / baseline.p50,
+        ours.p99 / baseline.p99
+    );
+    for nc in [1usize, 2] {
+        match lockstep(&dir, nc) {
+            Some((policy, per_s, factor)) => println!(
+                "lockstep Nc = {nc} ({policy}): {per_s:.0} samples/s = {factor:.0}× real time (δ = 16.6 ms)"
+            ),
+            None => println!("lockstep Nc = {nc}: failed"),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+struct Numbers {
+    p50: f64,
+    p99: f64,
+    max: f64,
+    cpu_a: f64,
+    cpu_b: f64,
+    rtt_p50: f64,
+    rtt_p99: f64,
+    overruns: u64,
+    samples: u64,
+    max_lateness_us: f64,
+}
+
+fn percentiles(values: &mut [f64]) -> (f64, f64, f64) {
+    values.sort_by(f64::total_cmp);
+    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+    (at(0.5), at(0.99), at(1.0))
+}
+
+fn cpu_seconds(pid: &str) -> f64 {
+    plant::stats::cpu_seconds_of(pid)
+}
+
+fn terminate(child: &mut Child) -> i32 {
+    let _ = Process::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    child.wait().map(|s| s.code().unwrap_or(-1)).unwrap_or(-1)
+}
+
+/// The pong side of the baseline: answers each sample at once.
+fn pong(run_id: &str) {
+    let names = ServiceNames::new(run_id).unwrap();
+    let node = create_node("bench-pong").unwrap();
+    let samples = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
+    let answers = Sender::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
+    loop {
+        while let Some(s) = samples.receive().unwrap() {
+            answers
+                .send(Command::apply(s.sequence, &[0.0, 0.0]).unwrap())
+                .unwrap();
+        }
+        let _ = samples.wait(Duration::from_millis(100));
+        if node.wait(Duration::ZERO).is_err() {
+            return;
+        }
+    }
+}
+
+fn ping_pong(samples: u64) -> Numbers {
+    let run_id = format!("bench-pp-{}", std::process::id());
+    let names = ServiceNames::new(&run_id).unwrap();
+    let node = create_node("bench-ping").unwrap();
+    let answers = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
+    let out = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
+    let mut child = Process::new(std::env::current_exe().unwrap())
+        .env("MMPC_BENCH_ROLE", "pong")
+        .env("MMPC_BENCH_RUN", &run_id)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    while answers.publisher_count() == 0 {
+        sleep(&node, Duration::from_millis(10));
+    }
+    sleep(&node, Duration::from_millis(100));
+    let cpu_before = (cpu_seconds("self"), cpu_seconds(&child.id().to_string()));
+    let mut rtts = Vec::with_capacity(samples as usize);
+    let start = Instant::now();
+    for k in 0..samples {
+        let due = start + Duration::from_secs_f64(k as f64 * DELTA_S);
+        wait_until(&node, &answers, due);
+        let sent = Instant::now();
+        out.send(StateSample::new(k, k as f64 * DELTA_S, &[0.0; 3], 0).unwrap())
+            .unwrap();
+        'answer: loop {
+            while let Some(c) = answers.receive().unwrap() {
+                if c.answers_sequence == k {
+                    rtts.push(sent.elapsed().as_secs_f64() * 1e6);
+                    break 'answer;
+                }
+            }
+            let _ = answers.wait(Duration::from_millis(100));
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let cpu_after = (cpu_seconds("self"), cpu_seconds(&child.id().to_string()));
+    terminate(&mut child);
+    let (p50, p99, max) = percentiles(&mut rtts);
+    Numbers {
+        p50,
+        p99,
+        max,
+        cpu_a: 100.0 * (cpu_after.0 - cpu_before.0) / wall,
+        cpu_b: 100.0 * (cpu_after.1 - cpu_before.1) / wall,
+        rtt_p50: p50,
+        rtt_p99: p99,
+        overruns: 0,
+        samples,
+        max_lateness_us: 0.0,
+    }
+}
+
+/// Sleeps until `due` the way the plant does: on the event service, then
+/// a precise sleep for the last 1 ms.
+fn wait_until(node: &IpcNode, receiver: &Receiver<Command>, due: Instant) {
+    loop {
+        let now = Instant::now();
+        if now >= due {
+            return;
+        }
+        let remaining = due - now;
+        if remaining > Duration::from_millis(1) {
+            let _ = receiver.wait_epoll(remaining - Duration::from_millis(1));
+            while receiver.receive().ok().flatten().is_some() {}
+        } else {
+            sleep(node, remaining);
+        }
+    }
+}
+
+fn write_scenario(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, body).unwrap();
+    path
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Process::new(BIN)
+        .args(args)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn realtime(dir: &Path, samples: u64) -> Numbers {
+    let run_id = format!("bench-rt-{}", std::process::id());
+    let t_max = samples as f64 * DELTA_S;
+    let scenario = write_scenario(
+        dir,
+        "realtime",
+        &format!("policy = \"kaux\"\nmode = \"realtime\"\ndelta = {DELTA_S}\nt_max = {t_max}\nx0 = [0.5, 0.0, 1.0]\n"),
+    );
+    let stats_path = dir.join("rt-stats.json");
+    let scenario_arg = scenario.to_str().unwrap();
+    let mut controller = spawn(&[
+        "controller",
+        "--run-id",
+        &run_id,
+        "--scenario",
+        scenario_arg,
+    ]);
+    let mut plant = spawn(&[
+        "plant",
+        "--run-id",
+        &run_id,
+        "--scenario",
+        scenario_arg,
+        "--ignore-target",
+        "--stats-raw",
+        "--stats",
+        stats_path.to_str().unwrap(),
+    ]);
+    let started = Instant::now();
+    let controller_pid = controller.id().to_string();
+    // Sample the controller's CPU just before the plant ends the run.
+    let mut controller_cpu = 0.0;
+    while plant.try_wait().unwrap().is_none() {
+        controller_cpu = cpu_seconds(&controller_pid);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let wall = started.elapsed().as_secs_f64();
+    terminate(&mut controller);
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
+    let mut raw: Vec<f64> = stats["ipc_latency_raw_us"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_f64())
+        .collect();
+    let (p50, p99, max) = percentiles(&mut raw);
+    let plant_wall = stats["wall_s"].as_f64().unwrap_or(wall);
+    Numbers {
+        p50,
+        p99,
+        max,
+        cpu_a: 100.0 * stats["cpu_s"].as_f64().unwrap_or(0.0) / plant_wall,
+        cpu_b: 100.0 * controller_cpu / wall,
+        rtt_p50: stats["round_trip_us"]["p50"].as_f64().unwrap_or(f64::NAN),
+        rtt_p99: stats["round_trip_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+        overruns: stats["overruns"].as_u64().unwrap_or(0),
+        samples: stats["samples"].as_u64().unwrap_or(0),
+        max_lateness_us: stats["max_lateness_us"].as_f64().unwrap_or(0.0),
+    }
+}
+
+/// Samples per second of a lockstep run at the default δ, for `nc`.
+fn lockstep(dir: &Path, nc: usize) -> Option<(&'static str, f64, f64)> {
+    for policy in ["mpc", "kaux"] {
+        let run_id = format!("bench-ls-{nc}-{policy}-{}", std::process::id());
+        let scenario = write_scenario(
+            dir,
+            &run_id,
+            &format!("policy = \"{policy}\"\nnc = {nc}\nmode = \"lockstep\"\nt_max = 20.0\nx0 = [0.5, 0.3, 2.0]\n"),
+        );
+        let stats_path = dir.join(format!("{run_id}.json"));
+        let scenario_arg = scenario.to_str().unwrap();
+        let mut controller = spawn(&[
+            "controller",
+            "--run-id",
+            &run_id,
+            "--scenario",
+            scenario_arg,
+        ]);
+        std::thread::sleep(Duration::from_millis(200));
+        if controller.try_wait().unwrap().is_some() {
+            continue; // this policy is not available in this build
+        }
+        let mut plant = spawn(&[
+            "plant",
+            "--run-id",
+            &run_id,
+            "--scenario",
+            scenario_arg,
+            "--ignore-target",
+            "--stats",
+            stats_path.to_str().unwrap(),
+        ]);
+        let _ = plant.wait();
+        terminate(&mut controller);
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
+        let samples = stats["samples"].as_f64()?;
+        let wall = stats["wall_s"].as_f64()?;
+        let per_s = samples / wall;
+        return Some((policy, per_s, per_s * 0.016622183352326948));
+    }
+    None
+}

@@ -1,0 +1,164 @@
+//! Process-level behaviour: start-order independence, realtime deadlines
+//! (reported, not asserted) and the plant watchdog.
+
+mod ipc_support;
+
+use ipc_support::*;
+use shared::contract::ports::{create_node, Receiver, Sender};
+use shared::contract::{
+    state_flags, Command, Event, EventCode, ServiceNames, StateSample, COMMAND_QOS, EVENTS_QOS,
+    STATE_QOS,
+};
+use std::time::{Duration, Instant};
+
+fn start(role: &str, id: &str, scenario: &std::path::Path, extra: &[&str]) -> std::process::Child {
+    let mut args = vec![
+        role,
+        "--run-id",
+        id,
+        "--scenario",
+        scenario.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    spawn(&args)
+}
+
+#[test]
+fn processes_started_in_any_order_complete_the_run() {
+    for (i, (mode, plant_first)) in [("lockstep", true), ("lockstep", false), ("realtime", true)]
+        .into_iter()
+        .enumerate()
+    {
+        let id = run_id(&format!("order{i}"));
+        let dir = temp_dir(&id);
+        let scenario = scenario_file(
+            &dir,
+            &format!("policy = \"kaux\"\nmode = \"{mode}\"\nx0 = [0.3, 0.4, 0.0]\n"),
+        );
+        let (mut plant, mut controller);
+        if plant_first {
+            plant = start("plant", &id, &scenario, &[]);
+            std::thread::sleep(Duration::from_millis(300));
+            controller = start("controller", &id, &scenario, &[]);
+        } else {
+            controller = start("controller", &id, &scenario, &[]);
+            std::thread::sleep(Duration::from_millis(300));
+            plant = start("plant", &id, &scenario, &[]);
+        }
+        let plant_code = wait_exit(&mut plant, Duration::from_secs(30));
+        terminate(&controller);
+        let controller_code = wait_exit(&mut controller, Duration::from_secs(10));
+        assert_eq!(
+            (plant_code, controller_code),
+            (0, 0),
+            "{mode}, plant first: {plant_first}"
+        );
+        assert_ne!(plant.id(), controller.id());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn realtime_run_of_two_seconds_reports_its_deadline_misses() {
+    let id = run_id("realtime");
+    let dir = temp_dir(&id);
+    // From this state k_aux needs longer than 2 s: the run ends at t-max.
+    let out = spawn(&[
+        "run",
+        "--mode",
+        "realtime",
+        "--policy",
+        "kaux",
+        "--x0",
+        "0.05,0.0,3.0",
+        "--disturbance",
+        "random:3",
+        "--t-max",
+        "2",
+        "--run-id",
+        &id,
+        "--output-dir",
+        dir.to_str().unwrap(),
+        "--json",
+    ])
+    .wait_with_output()
+    .unwrap();
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let stats = &summary["plant_stats"];
+    let samples = stats["samples"].as_u64().unwrap();
+    assert_eq!(samples, summary["final_sequence"].as_u64().unwrap() + 1);
+    let answered = stats["ipc_latency_us"]["count"].as_u64().unwrap();
+    assert!(answered + 2 >= samples - 1, "{stats}");
+    eprintln!(
+        "realtime 2 s: {samples} samples, overruns {}, max lateness {} µs, IPC latency µs {}",
+        stats["overruns"], stats["max_lateness_us"], stats["ipc_latency_us"]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plant_holds_zero_when_commands_stop_and_resumes_when_they_return() {
+    let id = run_id("watchdog");
+    let dir = temp_dir(&id);
+    let scenario = scenario_file(
+        &dir,
+        "mode = \"realtime\"\nx0 = [0.5, 0.0, 0.0]\nt_max = 3.0\n",
+    );
+    let names = ServiceNames::new(&id).unwrap();
+    let node = create_node("test-controller").unwrap();
+    let states = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
+    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
+    let commands = Sender::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
+    let mut plant = start("plant", &id, &scenario, &[]);
+    // Phase 1: answer 10 samples with "turn" (u = (1, -1)); phase 2: stay
+    // silent for 10 samples; phase 3: answer again.
+    let mut watchdog_samples = 0;
+    let mut answered_after_silence = 0;
+    let start_time = Instant::now();
+    let mut phase_samples = 0u64;
+    // Events are read while the plant runs: a subscriber cannot read the
+    // samples of a publisher that has gone.
+    let mut codes = Vec::new();
+    while answered_after_silence < 10 {
+        assert!(
+            start_time.elapsed() < Duration::from_secs(10),
+            "plant too slow"
+        );
+        let Some(sample) = next(&states, Duration::from_secs(5)) else {
+            panic!("no sample")
+        };
+        phase_samples += 1;
+        while let Some(e) = events.receive().unwrap() {
+            codes.push(e.event_code());
+        }
+        if sample.has(state_flags::WATCHDOG) {
+            watchdog_samples += 1;
+        }
+        let silent = (10..20).contains(&phase_samples);
+        if !silent {
+            commands
+                .send(Command::apply(sample.sequence, &[1.0, -1.0]).unwrap())
+                .unwrap();
+            if phase_samples >= 20 {
+                answered_after_silence += 1;
+            }
+        }
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    while let Some(e) = events.receive().unwrap() {
+        codes.push(e.event_code());
+    }
+    terminate(&plant);
+    wait_exit(&mut plant, Duration::from_secs(5));
+    let tripped = codes
+        .iter()
+        .position(|c| *c == Some(EventCode::WatchdogTripped));
+    let cleared = codes
+        .iter()
+        .position(|c| *c == Some(EventCode::WatchdogCleared));
+    assert!(tripped.is_some() && cleared > tripped, "{codes:?}");
+    // 10 silent samples: the first interval is still covered by the timeout
+    // (2δ), the 9 after it hold u = 0 (more if answers come late).
+    assert!(watchdog_samples >= 8, "{watchdog_samples}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

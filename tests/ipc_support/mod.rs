@@ -1,0 +1,117 @@
+//! Helpers shared by the cross-process tests: unique run ids and temp
+//! directories, spawning the real binary, and a bounded wait for samples.
+#![allow(dead_code)]
+
+use shared::contract::ports::{port_counts, IpcNode, Receiver};
+use shared::contract::{Command, StateSample, COMMAND_QOS, STATE_QOS};
+use std::path::PathBuf;
+use std::process::{Child, Command as Process, Stdio};
+use std::time::{Duration, Instant};
+
+/// The binary under test.
+pub const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
+
+/// A run id unique to this test and process.
+pub fn run_id(test: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    format!("t-{test}-{}-{nanos}", std::process::id())
+}
+
+/// A fresh temporary directory for `run_id`.
+pub fn temp_dir(run_id: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join("mmpc-tests").join(run_id);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes a scenario file and returns its path.
+pub fn scenario_file(dir: &std::path::Path, toml: &str) -> PathBuf {
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, toml).unwrap();
+    path
+}
+
+/// Spawns `minmax-mpc <args>` with iceoryx2 warnings silenced.
+pub fn spawn(args: &[&str]) -> Child {
+    Process::new(BIN)
+        .args(args)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Sends SIGTERM.
+pub fn terminate(child: &Child) {
+    let _ = Process::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+}
+
+/// Waits up to `timeout` for `child` to exit; kills it and panics otherwise.
+pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status.code().unwrap_or(-1);
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("process {} did not exit within {timeout:?}", child.id());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits until `cond` holds, sleeping between checks; panics after `timeout`.
+pub fn wait_until(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
+    let deadline = Instant::now() + timeout;
+    while !cond() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Number of subscribers of the state service and publishers of the
+/// command service of a run.
+pub fn peers(node: &IpcNode, names: &shared::contract::ServiceNames) -> (usize, usize) {
+    let (state_subscribers, _) =
+        port_counts::<StateSample>(node, &names.state, &STATE_QOS).unwrap();
+    let (_, command_publishers) =
+        port_counts::<Command>(node, &names.command, &COMMAND_QOS).unwrap();
+    (state_subscribers, command_publishers)
+}
+
+/// Receives the next value within `timeout`, sleeping on the event service.
+pub fn next<T: std::fmt::Debug + shared::contract::ports::ZeroCopySend + Copy + 'static>(
+    receiver: &Receiver<T>,
+    timeout: Duration,
+) -> Option<T> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(value) = receiver.receive().unwrap() {
+            return Some(value);
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return None;
+        }
+        let _ = receiver.wait((deadline - now).min(Duration::from_millis(50)));
+    }
+}
+
+/// The path of the project's Python, or a panic that says how to create it.
+pub fn python() -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    assert!(
+        path.exists(),
+        "{} is missing: run .ci/setup.d/10-python-venv.sh (creates the venv with iceoryx2==0.10.0)",
+        path.display()
+    );
+    path
+}
