@@ -7,7 +7,8 @@
 //! `d` from `random:7`) from 8 fixed initial states, warm start on, as the
 //! controller runs it. `BENCH_QUICK=1` uses fewer states.
 
-use controller::solver::{Solver, SolverSettings};
+use controller::solver::{Solver, SolverModel, SolverSettings};
+use shared::model::{Control, Disturbance, State, StepOutcome};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
 use shared::model::{BangBangDesign, Model};
 use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
@@ -23,6 +24,100 @@ fn states(count: usize, seed: u64) -> Vec<UnicycleState> {
             Unicycle::state(r * a.cos(), r * a.sin(), th)
         })
         .collect()
+}
+
+/// The unicycle without its `SolverModel` fast path (the generic `k_aux`
+/// interval): the "before" of the cone-reuse optimisation.
+#[derive(Debug, Clone, Copy)]
+struct Generic(Unicycle);
+
+impl Model<3, 2, 1> for Generic {
+    fn control_min(&self) -> Control<2> {
+        self.0.control_min()
+    }
+    fn control_max(&self) -> Control<2> {
+        self.0.control_max()
+    }
+    fn disturbance_min(&self) -> Disturbance<1> {
+        self.0.disturbance_min()
+    }
+    fn disturbance_max(&self) -> Disturbance<1> {
+        self.0.disturbance_max()
+    }
+    fn dynamics(&self, x: &State<3>, u: &Control<2>, d: &Disturbance<1>) -> State<3> {
+        self.0.dynamics(x, u, d)
+    }
+    fn running_cost(&self, x: &State<3>, u: &Control<2>) -> f64 {
+        self.0.running_cost(x, u)
+    }
+    fn satisfies_state_constraint(&self, x: &State<3>) -> bool {
+        self.0.satisfies_state_constraint(x)
+    }
+    fn normalize_state(&self, x: &State<3>) -> State<3> {
+        self.0.normalize_state(x)
+    }
+    fn step(&self, x: &State<3>, u: &Control<2>, d: &Disturbance<1>, dt: f64) -> StepOutcome<3> {
+        self.0.step(x, u, d, dt)
+    }
+}
+
+impl BangBangDesign<3, 2, 1> for Generic {
+    fn in_target(&self, x: &State<3>) -> bool {
+        self.0.in_target(x)
+    }
+    fn in_terminal_set(&self, x: &State<3>) -> bool {
+        self.0.in_terminal_set(x)
+    }
+    fn terminal_cost(&self, x: &State<3>) -> f64 {
+        self.0.terminal_cost(x)
+    }
+    fn sigma_aux(&self, x: &State<3>) -> Control<2> {
+        self.0.sigma_aux(x)
+    }
+    fn sampling_interval(&self) -> f64 {
+        self.0.sampling_interval()
+    }
+    fn prediction_steps(&self) -> usize {
+        self.0.prediction_steps()
+    }
+}
+
+impl SolverModel<3, 2, 1> for Generic {}
+
+/// Before/after of the unicycle fast path, same states, same run.
+fn compare_fast_path(model: Unicycle, cold: &[UnicycleState]) {
+    println!();
+    println!("| N_c | k_aux interval | solves | p50 µs | p99 µs | same values |");
+    println!("|---|---|---|---|---|---|");
+    for nc in 1..=2 {
+        let (Ok(mut fast), Ok(mut generic)) = (
+            Solver::new(model, SolverSettings::default_adversary(nc)),
+            Solver::new(Generic(model), SolverSettings::default_adversary(nc)),
+        ) else {
+            continue;
+        };
+        let (mut tf, mut tg, mut same) = (Vec::new(), Vec::new(), true);
+        for x in cold {
+            fast.reset_warm_start();
+            generic.reset_warm_start();
+            let t = Instant::now();
+            let vf = fast.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
+            tf.push(t.elapsed().as_secs_f64() * 1e6);
+            let t = Instant::now();
+            let vg = generic.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
+            tg.push(t.elapsed().as_secs_f64() * 1e6);
+            same &= vf == vg;
+        }
+        for (name, times) in [("generic (before)", &mut tg), ("unicycle fast path (after)", &mut tf)] {
+            times.sort_by(f64::total_cmp);
+            println!(
+                "| {nc} | {name} | {} | {:.0} | {:.0} | {same} |",
+                times.len(),
+                percentile(times, 0.5),
+                percentile(times, 0.99)
+            );
+        }
+    }
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -101,6 +196,7 @@ fn main() {
             report(nc, name, "loop", &mut times, leaves, &mut steps);
         }
     }
+    compare_fast_path(model, &cold);
 }
 
 fn report(

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{control, interval, leaf, model, random_states, strategy, Scenarios};
+use common::{control, interval, model, random_states, strategy, Scenarios};
 use controller::solver::lp::LpWorkspace;
 use controller::solver::{
     SolveError, SolveStatus, Solver, SolverModel, SolverSettings, SolverSetupError,
@@ -345,8 +345,10 @@ fn bad_inputs_are_typed_errors() {
             "{error}"
         );
     }
-    let mut bad = SolverSettings::default();
-    bad.branch_levels = vec![2.0];
+    let bad = SolverSettings {
+        branch_levels: vec![2.0],
+        ..SolverSettings::default()
+    };
     assert!(Solver::new(m, bad)
         .unwrap_err()
         .to_string()

@@ -230,6 +230,7 @@ where
     ws.combos.clear();
     // Mixed-radix walk over the finite controls of every active node.
     let mut digits = [0u8; 64];
+    #[allow(clippy::needless_range_loop)]
     'walk: loop {
         let mut value = fixed;
         let mut code = 0u64;

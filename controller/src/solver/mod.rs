@@ -113,15 +113,18 @@ where
             return Err(SolverSetupError::Design("state dimension must be >= 1"));
         }
         let (u_min, u_max) = (design.control_min(), design.control_max());
-        if (0..M).any(|j| !(u_min[j] < u_max[j]) || !u_min[j].is_finite() || !u_max[j].is_finite())
-        {
+        if (0..M).any(|j| {
+            u_min[j].partial_cmp(&u_max[j]) != Some(std::cmp::Ordering::Less)
+                || !u_min[j].is_finite()
+                || !u_max[j].is_finite()
+        }) {
             return Err(SolverSetupError::Design(
                 "control box needs finite u_min < u_max",
             ));
         }
         let (d_min, d_max) = (design.disturbance_min(), design.disturbance_max());
         if (0..P)
-            .any(|i| !(d_min[i] <= 0.0 && 0.0 <= d_max[i]) || !(d_max[i] - d_min[i]).is_finite())
+            .any(|i| !(d_min[i] <= 0.0 && 0.0 <= d_max[i] && (d_max[i] - d_min[i]).is_finite()))
         {
             return Err(SolverSetupError::Design(
                 "disturbance box must be finite and contain 0",

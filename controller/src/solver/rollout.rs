@@ -78,6 +78,7 @@ enum Stretch<const N: usize> {
 
 /// Runs tail intervals `from..to` with the per-interval level `level(k)`.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn stretch<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     ws: &mut Workspace<N, M, P>,
