@@ -8,9 +8,9 @@
 //! controller runs it. `BENCH_QUICK=1` uses fewer states.
 
 use controller::solver::{Solver, SolverModel, SolverSettings};
-use shared::model::{Control, Disturbance, State, StepOutcome};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
 use shared::model::{BangBangDesign, Model};
+use shared::model::{Control, Disturbance, State, StepOutcome};
 use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -108,7 +108,10 @@ fn compare_fast_path(model: Unicycle, cold: &[UnicycleState]) {
             tg.push(t.elapsed().as_secs_f64() * 1e6);
             same &= vf == vg;
         }
-        for (name, times) in [("generic (before)", &mut tg), ("unicycle fast path (after)", &mut tf)] {
+        for (name, times) in [
+            ("generic (before)", &mut tg),
+            ("unicycle fast path (after)", &mut tf),
+        ] {
             times.sort_by(f64::total_cmp);
             println!(
                 "| {nc} | {name} | {} | {:.0} | {:.0} | {same} |",
