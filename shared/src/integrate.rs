@@ -100,9 +100,8 @@ mod tests {
         );
         let exact_x = a + (x0 - a) * (-t).exp();
         let b = x0 - a;
-        let exact_cost = a * a * t
-            + 2.0 * a * b * (1.0 - (-t).exp())
-            + b * b * (1.0 - (-2.0 * t).exp()) / 2.0;
+        let exact_cost =
+            a * a * t + 2.0 * a * b * (1.0 - (-t).exp()) + b * b * (1.0 - (-2.0 * t).exp()) / 2.0;
         assert!(
             (out.state[0] - exact_x).abs() < 1e-9,
             "{} vs {exact_x}",
