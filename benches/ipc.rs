@@ -268,44 +268,54 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
     }
 }
 
-/// Samples per second of a lockstep run at the default δ, for `nc`.
+/// Samples per second of lockstep runs at the default δ, for `nc`, over
+/// several initial states (each run ends in Θ, so every sample is a real
+/// solve outside the target).
 fn lockstep(dir: &Path, nc: usize) -> Option<(&'static str, f64, f64)> {
-    for policy in ["mpc", "kaux"] {
-        let run_id = format!("bench-ls-{nc}-{policy}-{}", std::process::id());
-        let scenario = write_scenario(
-            dir,
-            &run_id,
-            &format!("policy = \"{policy}\"\nnc = {nc}\nmode = \"lockstep\"\nt_max = 20.0\nx0 = [0.5, 0.3, 2.0]\n"),
-        );
-        let stats_path = dir.join(format!("{run_id}.json"));
-        let scenario_arg = scenario.to_str().unwrap();
-        let mut controller = spawn(&[
-            "controller",
-            "--run-id",
-            &run_id,
-            "--scenario",
-            scenario_arg,
-        ]);
-        std::thread::sleep(Duration::from_millis(200));
-        if controller.try_wait().unwrap().is_some() {
-            continue; // this policy is not available in this build
+    const STARTS: [&str; 4] = [
+        "[0.5, 0.3, 2.0]",
+        "[-0.7071, 0.7071, -0.7854]",
+        "[-0.2, -0.6, 0.3]",
+        "[0.0, 0.9, 3.0]",
+    ];
+    'policy: for policy in ["mpc", "kaux"] {
+        let (mut samples, mut wall) = (0.0, 0.0);
+        for (i, x0) in STARTS.iter().enumerate() {
+            let run_id = format!("bench-ls-{nc}-{policy}-{i}-{}", std::process::id());
+            let scenario = write_scenario(
+                dir,
+                &run_id,
+                &format!("policy = \"{policy}\"\nnc = {nc}\nmode = \"lockstep\"\nt_max = 20.0\nx0 = {x0}\ndisturbance = \"random:{i}\"\n"),
+            );
+            let stats_path = dir.join(format!("{run_id}.json"));
+            let scenario_arg = scenario.to_str().unwrap();
+            let mut controller = spawn(&[
+                "controller",
+                "--run-id",
+                &run_id,
+                "--scenario",
+                scenario_arg,
+            ]);
+            std::thread::sleep(Duration::from_millis(200));
+            if controller.try_wait().unwrap().is_some() {
+                continue 'policy; // this policy is not available in this build
+            }
+            let mut plant = spawn(&[
+                "plant",
+                "--run-id",
+                &run_id,
+                "--scenario",
+                scenario_arg,
+                "--stats",
+                stats_path.to_str().unwrap(),
+            ]);
+            let _ = plant.wait();
+            terminate(&mut controller);
+            let stats: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
+            samples += stats["samples"].as_f64()?;
+            wall += stats["wall_s"].as_f64()?;
         }
-        let mut plant = spawn(&[
-            "plant",
-            "--run-id",
-            &run_id,
-            "--scenario",
-            scenario_arg,
-            "--ignore-target",
-            "--stats",
-            stats_path.to_str().unwrap(),
-        ]);
-        let _ = plant.wait();
-        terminate(&mut controller);
-        let stats: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
-        let samples = stats["samples"].as_f64()?;
-        let wall = stats["wall_s"].as_f64()?;
         let per_s = samples / wall;
         return Some((policy, per_s, per_s * 0.016622183352326948));
     }
