@@ -94,7 +94,7 @@ fn lockstep_runs_equal_sim_bit_for_bit_from_several_states() {
         ]);
         let (mut got_states, mut got_commands) = (BTreeMap::new(), BTreeMap::new());
         let drain = |got_states: &mut BTreeMap<u64, StateSample>,
-                         got_commands: &mut BTreeMap<u64, Command>| {
+                     got_commands: &mut BTreeMap<u64, Command>| {
             while let Some(s) = states.receive().unwrap() {
                 assert!(
                     got_states.insert(s.sequence, s).is_none(),
