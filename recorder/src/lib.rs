@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod clock;
 pub mod foxglove;
 pub mod inspect;
 pub mod metadata;

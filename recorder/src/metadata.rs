@@ -89,8 +89,10 @@ mod tests {
         let scenario = Scenario::default();
         let entries = run_metadata("r1", &scenario, "defaults", 1.0);
         assert_eq!(entries["run_id"], "r1");
-        assert_eq!(entries["policy"], "kaux");
-        assert_eq!(entries["nc"], "2");
+        let policy = format!("{:?}", scenario.policy).to_lowercase();
+        assert!(policy == "kaux" || policy == "mpc");
+        assert_eq!(entries["policy"], policy);
+        assert_eq!(entries["nc"], scenario.nc.to_string());
         assert_eq!(entries["delta_s"], scenario.params().delta.to_string());
         assert!(!entries["git_revision"].is_empty());
         assert_eq!(entries["project_version"], PROJECT_VERSION);

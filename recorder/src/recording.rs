@@ -10,6 +10,8 @@
 //! ns. Foxglove's well-known messages are stamped with `log_time`, so the 3D
 //! panel lines up with the playback clock.
 
+use crate::clock::seconds_to_ns;
+pub use crate::clock::RecorderClock;
 use crate::foxglove::{Log, LogLevel, Time};
 use crate::records::{self, DecodeError};
 use crate::scene::{write_json, SceneBuilder};
@@ -20,7 +22,7 @@ use shared::contract::{
 };
 use shared::unicycle::UnicycleParams;
 use std::collections::BTreeMap;
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::Instant;
 
 /// The services a recording reads, for per-service counters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,49 +70,6 @@ pub struct ServiceCounts {
     pub rejected: u64,
     /// Sequence number of the first sample received, if any.
     pub first_sequence: Option<u64>,
-}
-
-/// Wall-clock nanoseconds from a monotonic source.
-#[derive(Debug, Clone, Copy)]
-pub struct RecorderClock {
-    start_instant: Instant,
-    start_unix_ns: u64,
-}
-
-impl RecorderClock {
-    /// A clock reading the current wall time.
-    pub fn new() -> Self {
-        let start_unix_ns = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64);
-        Self {
-            start_instant: Instant::now(),
-            start_unix_ns,
-        }
-    }
-
-    /// Nanoseconds since the Unix epoch at `instant`.
-    pub fn unix_ns(&self, instant: Instant) -> u64 {
-        self.start_unix_ns
-            + instant
-                .saturating_duration_since(self.start_instant)
-                .as_nanos() as u64
-    }
-}
-
-impl Default for RecorderClock {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-/// Seconds → nanoseconds for `publish_time` (negative or NaN → 0).
-fn seconds_to_ns(seconds: f64) -> u64 {
-    if seconds.is_finite() && seconds > 0.0 {
-        (seconds * 1e9).round() as u64
-    } else {
-        0
-    }
 }
 
 /// Ring of recent `(k, t_k)`, to stamp a command with its sample's time.

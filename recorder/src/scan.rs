@@ -118,7 +118,8 @@ pub struct Scan {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Attachments: name, media type, size in bytes.
     pub attachments: Vec<(String, String, u64)>,
-    /// Chunks read.
+    /// Chunks, as listed by the summary's chunk indexes (0 for a file
+    /// without a summary).
     pub chunks: u64,
     /// The data-end record was read (and its CRC matched).
     pub saw_data_end: bool,
@@ -228,7 +229,7 @@ fn on_record(scan: &mut Scan, schemas: &mut BTreeMap<u16, (String, String)>, rec
             Some(channel) => on_message(channel, &header),
             None => scan.unknown_channel_messages += 1,
         },
-        Record::Chunk { .. } => scan.chunks += 1,
+        Record::ChunkIndex(_) => scan.chunks += 1,
         Record::Metadata(metadata) => {
             scan.metadata.insert(metadata.name, metadata.metadata);
         }

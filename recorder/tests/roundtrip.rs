@@ -102,6 +102,7 @@ fn file_is_complete_with_summary_metadata_and_every_channel_has_a_schema() {
     }
     let scan = scan_file(&path).expect("scan");
     assert!(scan.is_complete());
+    assert_eq!(scan.chunks, summary.chunk_indexes.len() as u64);
     let summary_meta = &scan.metadata["recorder_summary"];
     assert_eq!(summary_meta["state.received"], N.to_string());
     assert_eq!(summary_meta["state.rejected"], "0");
