@@ -12,9 +12,9 @@ pub const NOT_REACHED: u8 = 3;
 pub const LEFT_X: u8 = 4;
 
 /// A bad-input error: the message names the flag or key and the value.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
+/// The same type the process roles (`plant`, `controller`) raise, so every
+/// role maps bad input to [`BAD_INPUT`].
+pub use shared::scenario::BadInput;
 
 /// Shorthand for a [`BadInput`] error.
 pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
