@@ -4,6 +4,6 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod node;
 pub mod policy;
 pub mod solver;
-pub mod node;
