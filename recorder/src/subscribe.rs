@@ -195,9 +195,10 @@ pub struct Subscriptions {
 impl Subscriptions {
     /// Opens (or creates) every service of the run `names` describes.
     pub fn open(names: &ServiceNames) -> Result<Self, SubscribeError> {
-        let node = NodeBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|error| SubscribeError::Node(format!("{error:?}")))?;
+        // The contract's node constructor: named after the role (visible in
+        // iceoryx2's node list) and with iceoryx2's log level at Error.
+        let node = shared::contract::ports::create_node("recorder")
+            .map_err(|error| SubscribeError::Node(error.to_string()))?;
         // iceoryx2 installs its SIGINT/SIGTERM handler on the first check;
         // do it before subscribing, so a launcher that sees the subscriber
         // and stops the run at once cannot kill the recorder with the
