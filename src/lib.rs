@@ -4,6 +4,7 @@
 //! and examples call these modules directly.
 #![warn(missing_docs)]
 
+pub mod closed_loop;
 pub mod exit;
 pub mod experiments;
 pub mod launcher;

@@ -8,13 +8,10 @@
 //! `t-max`. The cost is `∫ L` up to that sample.
 
 use crate::exit::{self, bad_input};
-use anyhow::Context;
 use clap::Args;
-use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind, SolveSummary};
-use plant::simulator::Simulator;
+use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
 use serde::Serialize;
 use shared::disturbance::DisturbanceSpec;
-use shared::model::BangBangDesign;
 use shared::unicycle::geometry::planar_radius;
 use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
 use std::process::ExitCode;
@@ -108,9 +105,6 @@ pub struct SimReport {
     pub v0_kaux: Option<f64>,
 }
 
-/// Tolerance of the Lemma 4.4 check, relative to `V`.
-const VALUE_INCREASE_TOLERANCE: f64 = 1e-9;
-
 /// Parses `x,y,theta` and checks it against `X`.
 pub fn parse_x0(text: &str, params: &UnicycleParams) -> anyhow::Result<UnicycleState> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -169,7 +163,7 @@ pub fn parse_disturbance(text: &str, d_max: f64) -> anyhow::Result<DisturbanceSp
     Ok(spec)
 }
 
-/// The closed loop of `sim`, also used by the experiments and tests.
+/// The closed loop of `sim` ([`crate::closed_loop::run_traced`]'s summary).
 pub fn simulate(
     model: Unicycle,
     x0: UnicycleState,
@@ -177,97 +171,8 @@ pub fn simulate(
     disturbance: DisturbanceSpec,
     t_max_s: f64,
 ) -> anyhow::Result<SimReport> {
-    let mut policy = Policy::new(model, config).context("building the policy")?;
-    let mut plant = Simulator::new(model, disturbance, x0);
-    let delta = model.params().delta;
-    let max_steps = (t_max_s / delta).ceil() as u64;
-    let mut cost = 0.0;
-    let mut max_radius = planar_radius(x0[0], x0[1]);
-    let mut left_x = false;
-    let mut reached = false;
-    let mut solves: Vec<SolveSummary> = Vec::new();
-    let mut interval_costs: Vec<f64> = Vec::new();
-    while plant.interval() < max_steps {
-        let x = *plant.state();
-        if model.in_target(&x) {
-            reached = true;
-            break;
-        }
-        let decision = policy
-            .decide(&x)
-            .with_context(|| format!("deciding at t = {:.4} s", plant.time_s()))?;
-        if let Some(solve) = decision.solve {
-            solves.push(solve);
-        }
-        let record = plant.advance(&decision.control);
-        cost += record.running_cost;
-        interval_costs.push(record.running_cost);
-        let x = plant.state();
-        max_radius = max_radius.max(planar_radius(x[0], x[1]));
-        if !record.stayed_in_state_constraint {
-            left_x = true;
-            break;
-        }
-    }
-    if !reached && model.in_target(plant.state()) && !left_x {
-        reached = true;
-    }
-    let x = *plant.state();
-    let is_mpc = config.kind == PolicyKind::Mpc;
-    Ok(SimReport {
-        reached,
-        t_reach_s: reached.then(|| plant.time_s()),
-        cost,
-        max_radius,
-        steps: plant.interval(),
-        x_final: [x[0], x[1], x[2]],
-        left_x,
-        policy: config.kind,
-        nc: is_mpc.then_some(config.control_steps),
-        formulas: model.params().formulas,
-        delta_s: delta,
-        disturbance: disturbance.to_string(),
-        solve_us: is_mpc.then(|| solve_times(&solves)).flatten(),
-        value_increases: is_mpc.then(|| count_value_increases(&solves, &interval_costs)),
-        worse_than_kaux: is_mpc.then(|| {
-            solves
-                .iter()
-                .filter(|s| s.value > s.value_kaux * (1.0 + 1e-12) + 1e-12)
-                .count() as u64
-        }),
-        v0: solves.first().map(|s| s.value),
-        v0_kaux: solves.first().map(|s| s.value_kaux),
-    })
-}
-
-/// Mean and percentiles of the solve times.
-fn solve_times(solves: &[SolveSummary]) -> Option<SolveTimes> {
-    if solves.is_empty() {
-        return None;
-    }
-    let mut times: Vec<f64> = solves.iter().map(|s| s.solve_time_us).collect();
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    Some(SolveTimes {
-        mean: times.iter().sum::<f64>() / times.len() as f64,
-        p50: at(0.5),
-        p99: at(0.99),
-        max: at(1.0),
-    })
-}
-
-/// Lemma 4.4: `V(t_{i+1}) ≤ V(t_i) − ∫_{t_i}^{t_{i+1}} L`. Counts violations.
-fn count_value_increases(solves: &[SolveSummary], interval_costs: &[f64]) -> u64 {
-    solves
-        .windows(2)
-        .zip(interval_costs)
-        .filter(|(pair, running_cost)| {
-            let (before, after) = (pair[0].value, pair[1].value);
-            before.is_finite()
-                && after
-                    > before - **running_cost + VALUE_INCREASE_TOLERANCE * before.abs().max(1.0)
-        })
-        .count() as u64
+    crate::closed_loop::run_traced(model, x0, config, disturbance, t_max_s)
+        .map(|trace| trace.report)
 }
 
 /// Runs `sim`.

@@ -3,7 +3,8 @@
 //! every table row is a `sim --json` result.
 
 use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
-use minmax_mpc::experiments::{states, trace::run_traced};
+use minmax_mpc::closed_loop::run_traced;
+use minmax_mpc::experiments::states;
 use minmax_mpc::sim::{build_model, simulate, SimReport};
 use shared::disturbance::DisturbanceSpec;
 use shared::unicycle::Unicycle;

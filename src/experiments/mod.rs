@@ -14,7 +14,6 @@ pub mod plots;
 pub mod runs;
 pub mod states;
 pub mod table;
-pub mod trace;
 pub mod worst_case;
 mod write;
 

@@ -5,7 +5,7 @@
 //! running several solvers at once on a shared machine would distort them.
 
 use super::states::InitialState;
-use super::trace::{run_traced, Trace};
+use crate::closed_loop::{run_traced, Trace};
 use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyError, PolicyKind};
 use shared::disturbance::DisturbanceSpec;
 use shared::unicycle::Unicycle;

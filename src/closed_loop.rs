@@ -1,12 +1,11 @@
-//! A closed loop that keeps a per-step trace.
+//! The single-process closed loop, keeping a per-step trace.
 //!
-//! [`crate::sim::simulate`] only returns the summary; the plots need every
-//! sample (state, control, disturbance, value). Rather than changing `sim`,
-//! this module runs the same loop — same [`Simulator`], same [`Policy`],
-//! same stopping rules, same order of floating-point operations — and
-//! derives the [`SimReport`] from the trace. A test
-//! (`tests/experiments_trace.rs`) checks that the report equals `simulate`'s
-//! for the same inputs, so every table row is a `sim --json` result.
+//! One implementation serves `sim` ([`crate::sim::simulate`] returns the
+//! trace's [`SimReport`]) and the experiments (which plot every sample:
+//! state, control, disturbance, value), so every table row is a
+//! `sim --json` result. The loop is the CLSS loop of `docs/simulation.md`:
+//! the [`Policy`] sees only the sampled state, the [`Simulator`] holds its
+//! control over the interval.
 
 use crate::sim::{SimReport, SolveTimes};
 use anyhow::Context;
