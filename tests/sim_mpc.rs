@@ -8,53 +8,13 @@
 //! (release, 2 cores) modest; `cargo test --release --test sim_mpc -- \
 //! --ignored` runs the full grid.
 
+mod x0_grid;
+
 use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
 use minmax_mpc::sim::{simulate, SimReport};
 use shared::disturbance::DisturbanceSpec;
 use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
-use std::f64::consts::PI;
-
-/// The grid of `tests/sim_kaux.rs`: 8 position angles × 4 radii (r = R
-/// included) × 8 headings, plus states in the ε1-disk, in the strip
-/// |x| < ε0 and with headings near ±π.
-fn grid(params: &UnicycleParams) -> Vec<UnicycleState> {
-    let mut states = Vec::new();
-    for radius in [0.2, 0.5, 0.8, params.radius] {
-        for i in 0..8 {
-            let position_angle = i as f64 * PI / 4.0 + 0.1;
-            for h in 0..8 {
-                let heading = -PI + h as f64 * PI / 4.0;
-                states.push(Unicycle::state(
-                    radius * position_angle.cos(),
-                    radius * position_angle.sin(),
-                    heading,
-                ));
-            }
-        }
-    }
-    for &(x, y) in &[
-        (0.02, 0.7),
-        (-0.03, -0.9),
-        (0.0, 1.0),
-        (0.05, 0.0),
-        (0.7, 0.0),
-        (-1.0, 0.0),
-    ] {
-        for heading in [PI - 1e-9, -PI, 3.0, -3.0, 0.0, 1.0] {
-            states.push(Unicycle::state(x, y, heading));
-        }
-    }
-    states
-}
-
-fn disturbances() -> [DisturbanceSpec; 4] {
-    [
-        DisturbanceSpec::None,
-        DisturbanceSpec::Const { value: 0.2 },
-        DisturbanceSpec::Const { value: -0.2 },
-        DisturbanceSpec::Random { seed: 7 },
-    ]
-}
+use x0_grid::{disturbances, grid};
 
 fn config(kind: PolicyKind, nc: usize) -> PolicyConfig {
     PolicyConfig {
