@@ -8,7 +8,7 @@
 //! (slow wheels) the realised path should track the prediction closely,
 //! under `d = 0` it runs ahead of it.
 
-use super::plots::{draw_error, padded_range, PANEL_PX};
+use super::plots::{draw_error, draw_legend, padded_range, PANEL_PX};
 use anyhow::Context as _;
 use controller::solver::{Solver, SolverSettings};
 use plant::simulator::Simulator;
@@ -182,14 +182,7 @@ pub fn draw(path: &Path, delta: f64, title: &str, data: &Predictions) -> anyhow:
                 PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
             });
     }
-    radius
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 11))
-        .draw()
-        .map_err(draw_error)?;
+    draw_legend(&mut radius, SeriesLabelPosition::LowerLeft)?;
     root.present().map_err(draw_error)?;
     Ok(())
 }

@@ -12,7 +12,10 @@ pub mod series;
 
 use super::runs::PolicyLabel;
 use controller::policy::AdversaryKind;
-use plotters::style::RGBColor;
+use plotters::chart::{ChartContext, SeriesLabelPosition};
+use plotters::coord::CoordTranslate;
+use plotters::prelude::{DrawingBackend, BLACK, WHITE};
+use plotters::style::{Color as _, RGBColor};
 
 /// Pixel size of one panel.
 pub const PANEL_PX: (u32, u32) = (360, 340);
@@ -51,4 +54,24 @@ pub fn padded_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     }
     let pad = ((hi - lo) * 0.05).max(1e-3);
     (lo - pad)..(hi + pad)
+}
+
+/// Draws the legend of `chart` at `position`, in the one style every plot
+/// uses (white translucent box, black border, 11 px labels).
+pub fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> anyhow::Result<()>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 11))
+        .draw()
+        .map_err(draw_error)
 }

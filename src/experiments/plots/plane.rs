@@ -4,7 +4,7 @@
 //! at the initial position (the rays at `φ_m` and `φ_M`: a robot heading
 //! between them is in `S` and `k_aux` drives it straight in).
 
-use super::{color, draw_error, PLANE_PANEL_PX as PANEL_PX};
+use super::{color, draw_error, draw_legend, PLANE_PANEL_PX as PANEL_PX};
 use crate::experiments::runs::{PolicyLabel, Run};
 use plotters::prelude::*;
 use shared::unicycle::geometry::HeadingCone;
@@ -89,14 +89,7 @@ pub fn draw(
         if index > 0 {
             continue; // one legend is enough: colours are the same in every panel
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 11))
-            .draw()
-            .map_err(draw_error)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     }
     root.present().map_err(draw_error)?;
     Ok(())

@@ -1,7 +1,7 @@
 //! Plots over time: the state and control of a few runs, the value `V` along
 //! the MPC closed loop, and the distribution of solve times per `N_c`.
 
-use super::{color, draw_error, padded_range, PANEL_PX};
+use super::{color, draw_error, draw_legend, padded_range, PANEL_PX};
 use crate::experiments::runs::{PolicyLabel, Run};
 use plotters::prelude::*;
 use std::path::Path;
@@ -103,14 +103,7 @@ pub fn draw_state_and_control(
             }
         }
         if index == 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 11))
-                .draw()
-                .map_err(draw_error)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
     }
     root.present().map_err(draw_error)?;
