@@ -5,12 +5,14 @@
 //! Two workloads: `cold` — 200 fixed pseudo-random states of `X`, warm start
 //! reset before each solve; `loop` — the closed loop (`k^{Λ1}` applied,
 //! `d` from `random:7`) from 8 fixed initial states, warm start on, as the
-//! controller runs it. `BENCH_QUICK=1` uses fewer states.
+//! controller runs it. `BENCH_QUICK=1` uses fewer states. Every workload is
+//! deterministic and runs `BENCH_REPEATS` (default 3) times; each solve's
+//! time is its minimum over the repeats, which removes most preemption by
+//! other processes on a shared machine (the work counts are exact).
 
-use controller::solver::{Solver, SolverModel, SolverSettings};
+use controller::solver::{SolveResult, Solver, SolverSettings, WithoutFastPath};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
 use shared::model::{BangBangDesign, Model};
-use shared::model::{Control, Disturbance, State, StepOutcome};
 use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -26,95 +28,47 @@ fn states(count: usize, seed: u64) -> Vec<UnicycleState> {
         .collect()
 }
 
-/// The unicycle without its `SolverModel` fast path (the generic `k_aux`
-/// interval): the "before" of the cone-reuse optimisation.
-#[derive(Debug, Clone, Copy)]
-struct Generic(Unicycle);
-
-impl Model<3, 2, 1> for Generic {
-    fn control_min(&self) -> Control<2> {
-        self.0.control_min()
-    }
-    fn control_max(&self) -> Control<2> {
-        self.0.control_max()
-    }
-    fn disturbance_min(&self) -> Disturbance<1> {
-        self.0.disturbance_min()
-    }
-    fn disturbance_max(&self) -> Disturbance<1> {
-        self.0.disturbance_max()
-    }
-    fn dynamics(&self, x: &State<3>, u: &Control<2>, d: &Disturbance<1>) -> State<3> {
-        self.0.dynamics(x, u, d)
-    }
-    fn running_cost(&self, x: &State<3>, u: &Control<2>) -> f64 {
-        self.0.running_cost(x, u)
-    }
-    fn satisfies_state_constraint(&self, x: &State<3>) -> bool {
-        self.0.satisfies_state_constraint(x)
-    }
-    fn normalize_state(&self, x: &State<3>) -> State<3> {
-        self.0.normalize_state(x)
-    }
-    fn step(&self, x: &State<3>, u: &Control<2>, d: &Disturbance<1>, dt: f64) -> StepOutcome<3> {
-        self.0.step(x, u, d, dt)
-    }
-}
-
-impl BangBangDesign<3, 2, 1> for Generic {
-    fn in_target(&self, x: &State<3>) -> bool {
-        self.0.in_target(x)
-    }
-    fn in_terminal_set(&self, x: &State<3>) -> bool {
-        self.0.in_terminal_set(x)
-    }
-    fn terminal_cost(&self, x: &State<3>) -> f64 {
-        self.0.terminal_cost(x)
-    }
-    fn sigma_aux(&self, x: &State<3>) -> Control<2> {
-        self.0.sigma_aux(x)
-    }
-    fn sampling_interval(&self) -> f64 {
-        self.0.sampling_interval()
-    }
-    fn prediction_steps(&self) -> usize {
-        self.0.prediction_steps()
-    }
-}
-
-impl SolverModel<3, 2, 1> for Generic {}
-
-/// Before/after of the unicycle fast path, same states, same run.
-fn compare_fast_path(model: Unicycle, cold: &[UnicycleState]) {
+/// Fast path against the generic `k_aux` interval ([`WithoutFastPath`]),
+/// same states, same run; `same values`: every solve returned the identical
+/// `V`, bit for bit.
+fn compare_fast_path(model: Unicycle, cold: &[UnicycleState], repeats: usize) {
     println!();
-    println!("| N_c | k_aux interval | solves | p50 µs | p99 µs | same values |");
-    println!("|---|---|---|---|---|---|");
-    for nc in 1..=2 {
+    println!("| N_c | k_aux interval | solves | p50 µs | p99 µs | mean µs | same values |");
+    println!("|---|---|---|---|---|---|---|");
+    for nc in 1..=3 {
         let (Ok(mut fast), Ok(mut generic)) = (
             Solver::new(model, SolverSettings::default_adversary(nc)),
-            Solver::new(Generic(model), SolverSettings::default_adversary(nc)),
+            Solver::new(
+                WithoutFastPath(model),
+                SolverSettings::default_adversary(nc),
+            ),
         ) else {
             continue;
         };
-        let (mut tf, mut tg, mut same) = (Vec::new(), Vec::new(), true);
-        for x in cold {
-            fast.reset_warm_start();
-            generic.reset_warm_start();
-            let t = Instant::now();
-            let vf = fast.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
-            tf.push(t.elapsed().as_secs_f64() * 1e6);
-            let t = Instant::now();
-            let vg = generic.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
-            tg.push(t.elapsed().as_secs_f64() * 1e6);
-            same &= vf == vg;
+        let mut same = true;
+        let mut tf = vec![f64::INFINITY; cold.len()];
+        let mut tg = tf.clone();
+        for _ in 0..repeats {
+            for (i, x) in cold.iter().enumerate() {
+                fast.reset_warm_start();
+                generic.reset_warm_start();
+                let t = Instant::now();
+                let vf = fast.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
+                tf[i] = tf[i].min(t.elapsed().as_secs_f64() * 1e6);
+                let t = Instant::now();
+                let vg = generic.solve(x, None).map(|r| r.value).unwrap_or(f64::NAN);
+                tg[i] = tg[i].min(t.elapsed().as_secs_f64() * 1e6);
+                same &= vf.to_bits() == vg.to_bits();
+            }
         }
         for (name, times) in [
             ("generic (before)", &mut tg),
-            ("unicycle fast path (after)", &mut tf),
+            ("unicycle kernel (after)", &mut tf),
         ] {
+            let mean = times.iter().sum::<f64>() / times.len() as f64;
             times.sort_by(f64::total_cmp);
             println!(
-                "| {nc} | {name} | {} | {:.0} | {:.0} | {same} |",
+                "| {nc} | {name} | {} | {:.0} | {:.0} | {mean:.0} | {same} |",
                 times.len(),
                 percentile(times, 0.5),
                 percentile(times, 0.99)
@@ -127,8 +81,42 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
+/// Per-solve minimum over the repeats of one deterministic workload, and
+/// the work counts of the first repeat.
+struct Samples {
+    times: Vec<f64>,
+    leaves: u64,
+    steps: Vec<f64>,
+}
+
+impl Samples {
+    fn new() -> Self {
+        Self {
+            times: Vec::new(),
+            leaves: 0,
+            steps: Vec::new(),
+        }
+    }
+
+    /// Records solve `index` of repeat `repeat`.
+    fn push(&mut self, repeat: usize, index: usize, us: f64, r: &SolveResult<3, 2, 1>) {
+        if repeat == 0 {
+            self.times.push(us);
+            self.leaves += r.counts.scenarios;
+            self.steps.push(r.counts.steps as f64);
+        } else if let Some(t) = self.times.get_mut(index) {
+            *t = t.min(us);
+        }
+    }
+}
+
 fn main() {
     let quick = std::env::var("BENCH_QUICK").is_ok();
+    let repeats: usize = std::env::var("BENCH_REPEATS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3)
+        .max(1);
     let model = match Unicycle::new(UnicycleParams::default()) {
         Ok(model) => model,
         Err(error) => {
@@ -141,12 +129,12 @@ fn main() {
     let starts = states(if quick { 3 } else { 8 }, 5);
     let loop_steps = if quick { 60 } else { 150 };
     println!(
-        "N_p = {}, δ = {:.5} s",
+        "N_p = {}, δ = {:.5} s, times: per-solve minimum over {repeats} identical repeats",
         model.prediction_steps(),
         model.params().delta
     );
-    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean leaves | p50 steps | p99 steps |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean µs | mean leaves | p50 steps | p99 steps |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for nc in 1..=3 {
         for strong in [false, true] {
             let settings = if strong {
@@ -160,68 +148,69 @@ fn main() {
             };
             let strong_limit = if strong && nc == 3 { 10 } else { usize::MAX };
             // Cold.
-            let mut times = Vec::new();
-            let (mut leaves, mut steps) = (0u64, Vec::new());
-            for x in cold.iter().take(strong_limit.min(cold.len())) {
-                solver.reset_warm_start();
-                let t = Instant::now();
-                if let Ok(r) = solver.solve(x, None) {
-                    leaves += r.counts.scenarios;
-                    steps.push(r.counts.steps as f64);
-                }
-                times.push(t.elapsed().as_secs_f64() * 1e6);
-            }
-            report(nc, name, "cold", &mut times, leaves, &mut steps);
-            // Closed loop.
-            let mut times = Vec::new();
-            let (mut leaves, mut steps) = (0u64, Vec::new());
-            let spec = DisturbanceSpec::Random { seed: 7 };
-            for x0 in starts
-                .iter()
-                .take(if strong && nc >= 2 { 1 } else { starts.len() })
-            {
-                solver.reset_warm_start();
-                let mut x = *x0;
-                for k in 0..loop_steps.min(strong_limit.saturating_mul(3)) {
-                    if model.in_target(&x) {
-                        break;
-                    }
+            let mut cold_samples = Samples::new();
+            for repeat in 0..repeats {
+                for (i, x) in cold.iter().take(strong_limit.min(cold.len())).enumerate() {
+                    solver.reset_warm_start();
                     let t = Instant::now();
-                    let Ok(r) = solver.solve(&x, None) else { break };
-                    times.push(t.elapsed().as_secs_f64() * 1e6);
-                    leaves += r.counts.scenarios;
-                    steps.push(r.counts.steps as f64);
-                    let u = r.control;
-                    let d = nalgebra::SVector::from([spec.value(k as u64, d_max)]);
-                    x = model.step(&x, &u, &d, model.params().delta).state;
+                    if let Ok(r) = solver.solve(x, None) {
+                        let us = t.elapsed().as_secs_f64() * 1e6;
+                        cold_samples.push(repeat, i, us, r);
+                    }
                 }
             }
-            report(nc, name, "loop", &mut times, leaves, &mut steps);
+            report(nc, name, "cold", &mut cold_samples);
+            // Closed loop (deterministic, so every repeat sees the same solves).
+            let mut loop_samples = Samples::new();
+            let spec = DisturbanceSpec::Random { seed: 7 };
+            for repeat in 0..repeats {
+                let mut index = 0;
+                for x0 in starts
+                    .iter()
+                    .take(if strong && nc >= 2 { 1 } else { starts.len() })
+                {
+                    solver.reset_warm_start();
+                    let mut x = *x0;
+                    for k in 0..loop_steps.min(strong_limit.saturating_mul(3)) {
+                        if model.in_target(&x) {
+                            break;
+                        }
+                        let t = Instant::now();
+                        let Ok(r) = solver.solve(&x, None) else { break };
+                        let us = t.elapsed().as_secs_f64() * 1e6;
+                        loop_samples.push(repeat, index, us, r);
+                        index += 1;
+                        let u = r.control;
+                        let d = nalgebra::SVector::from([spec.value(k as u64, d_max)]);
+                        x = model.step(&x, &u, &d, model.params().delta).state;
+                    }
+                }
+            }
+            report(nc, name, "loop", &mut loop_samples);
         }
     }
-    compare_fast_path(model, &cold);
+    compare_fast_path(model, &cold, repeats);
 }
 
-fn report(
-    nc: usize,
-    name: &str,
-    workload: &str,
-    times: &mut [f64],
-    leaves: u64,
-    steps: &mut [f64],
-) {
+fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
+    let Samples {
+        times,
+        leaves,
+        steps,
+    } = samples;
     if times.is_empty() || steps.is_empty() {
         return;
     }
+    let n = times.len();
+    let mean = times.iter().sum::<f64>() / n as f64;
     times.sort_by(f64::total_cmp);
     steps.sort_by(f64::total_cmp);
-    let n = times.len();
     println!(
-        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} |",
+        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {mean:.0} | {:.0} | {:.0} | {:.0} |",
         percentile(times, 0.5),
         percentile(times, 0.99),
         times[n - 1],
-        leaves as f64 / n as f64,
+        *leaves as f64 / n as f64,
         percentile(steps, 0.5),
         percentile(steps, 0.99),
     );

@@ -12,6 +12,7 @@ use crate::solver::{
 use serde::{Deserialize, Serialize};
 use shared::model::{k_aux, Control, State};
 use shared::unicycle::{CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
+use std::borrow::Cow;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -67,8 +68,9 @@ pub struct SolveSummary {
     pub value_kaux: f64,
     /// Wall time of the solve, microseconds.
     pub solve_time_us: f64,
-    /// The solver status, as a short name.
-    pub status: String,
+    /// The solver status, as a short name ([`crate::solver::SolveStatus::name`];
+    /// borrowed, so that a decision allocates nothing).
+    pub status: Cow<'static, str>,
 }
 
 /// The control to hold over the next interval, and how it was found.
@@ -205,7 +207,7 @@ where
                 value: result.value,
                 value_kaux: result.value_kaux,
                 solve_time_us: result.solve_time_us,
-                status: result.status.name().to_string(),
+                status: Cow::Borrowed(result.status.name()),
             }),
         })
     }

@@ -45,13 +45,14 @@ mod rollout;
 mod search;
 pub mod settings;
 mod tree;
+mod unicycle;
 mod workspace;
 
 pub use result::{BranchNode, SolveCounts, SolveResult, SolveStatus};
 pub use settings::{SettingsError, SolverSettings};
 
 use context::Context;
-pub use model::{AuxMemo, Interval, SolverModel};
+pub use model::{generic_aux_interval, AuxMemo, Interval, SolverModel, WithoutFastPath};
 use shared::model::{Lambda, State};
 use std::time::Instant;
 use thiserror::Error;

@@ -1,16 +1,13 @@
 //! The hook through which a model speeds up the solver's hot loop: one
 //! `k_aux` interval of the tail.
 //!
-//! The default implementation is the generic one (`Θ` test, `σ_aux`, the
-//! bang–bang value, [`Model::step`]). The unicycle overrides it to reuse the
-//! heading cone while the robot rotates on the spot: the cone depends on the
-//! position only, and a rotation step leaves the position bit-for-bit
-//! unchanged, so the override returns exactly what the generic path would,
-//! with two `atan2` and three `hypot` fewer per rotation step.
+//! The default implementation is the generic one ([`generic_aux_interval`]:
+//! `Θ` test, `σ_aux`, the bang–bang value, [`Model::step`]). The unicycle
+//! overrides it (`super::unicycle`) with a kernel that returns bit for bit
+//! what the generic path returns, several times faster: the tail intervals
+//! are nearly all of the solver's work.
 
-use shared::model::{bang_bang, BangBangDesign, Disturbance, Model, State};
-use shared::unicycle::geometry::{planar_radius, HeadingCone};
-use shared::unicycle::{Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
+use shared::model::{bang_bang, BangBangDesign, Control, Disturbance, Model, State, StepOutcome};
 
 /// What one interval did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,16 +20,23 @@ pub enum Interval<const N: usize> {
     Next(State<N>, f64),
 }
 
-/// Scratch a model may keep between consecutive tail intervals of one
-/// rollout (reset with [`AuxMemo::default`] at the start of each).
+/// Scratch a model may keep between consecutive tail intervals (one per
+/// solver; whatever it holds must be keyed by what it was computed from, so
+/// a stale entry is never used).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AuxMemo {
     /// `key` and `data` hold something valid.
     pub valid: bool,
-    /// What the cached data was computed from.
-    pub key: [f64; 2],
+    /// What `data` was computed from (bit patterns).
+    pub key: [u64; 2],
     /// The cached data.
-    pub data: [f64; 4],
+    pub data: [f64; 6],
+    /// `trig_key` and `trig` hold something valid.
+    pub trig_valid: bool,
+    /// What `trig` was computed from (a bit pattern).
+    pub trig_key: u64,
+    /// A second cache (the unicycle: `sin θ`, `cos θ`).
+    pub trig: [f64; 2],
 }
 
 /// A [`BangBangDesign`] the solver can run, with an optional fast `k_aux`
@@ -47,58 +51,101 @@ pub trait SolverModel<const N: usize, const M: usize, const P: usize>:
     where
         Self: Sized,
     {
-        if self.in_target(x) {
-            return Interval::InTarget;
-        }
-        let u = bang_bang(&self.sigma_aux(x), &self.control_min(), &self.control_max());
-        let out = self.step(x, &u, d, self.sampling_interval());
-        if out.stayed_in_state_constraint {
-            Interval::Next(out.state, out.running_cost)
-        } else {
-            Interval::LeftX
-        }
+        generic_aux_interval(self, x, d)
     }
 }
 
-impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
-    fn aux_interval(
-        &self,
-        x: &State<STATE_DIM>,
-        d: &Disturbance<DISTURBANCE_DIM>,
-        memo: &mut AuxMemo,
-    ) -> Interval<STATE_DIM> {
-        let params = self.params();
-        let (px, py, theta) = (x[0], x[1], x[2]);
-        if !(memo.valid && memo.key == [px, py]) {
-            let cone = HeadingCone::at(params, px, py);
-            let in_disk = planar_radius(px, py) <= params.eps1;
-            *memo = AuxMemo {
-                valid: true,
-                key: [px, py],
-                data: [
-                    cone.phi_min,
-                    cone.phi_max,
-                    f64::from(u8::from(in_disk)),
-                    0.0,
-                ],
-            };
-        }
-        // geometry::in_target, with the radius test cached.
-        if memo.data[2] == 1.0 && shared::angle::wrap_to_pi(theta).abs() <= params.eps2 {
-            return Interval::InTarget;
-        }
-        let cone = HeadingCone {
-            phi_min: memo.data[0],
-            phi_max: memo.data[1],
-            formulas: params.formulas,
-        };
-        let sigma = nalgebra::SVector::from(cone.sigma_aux(theta));
-        let u = bang_bang(&sigma, &self.control_min(), &self.control_max());
-        let out = self.step(x, &u, d, params.delta);
-        if out.stayed_in_state_constraint {
-            Interval::Next(out.state, out.running_cost)
-        } else {
-            Interval::LeftX
-        }
+/// One `k_aux` interval through the design's generic interface: the
+/// reference every [`SolverModel::aux_interval`] override must equal.
+pub fn generic_aux_interval<D, const N: usize, const M: usize, const P: usize>(
+    design: &D,
+    x: &State<N>,
+    d: &Disturbance<P>,
+) -> Interval<N>
+where
+    D: BangBangDesign<N, M, P>,
+{
+    if design.in_target(x) {
+        return Interval::InTarget;
     }
+    let u = bang_bang(
+        &design.sigma_aux(x),
+        &design.control_min(),
+        &design.control_max(),
+    );
+    let out = design.step(x, &u, d, design.sampling_interval());
+    if out.stayed_in_state_constraint {
+        Interval::Next(out.state, out.running_cost)
+    } else {
+        Interval::LeftX
+    }
+}
+
+/// A design with its [`SolverModel`] fast path switched off: every `k_aux`
+/// interval goes through [`generic_aux_interval`]. The oracle against which
+/// a fast path is tested and benchmarked (same values, bit for bit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WithoutFastPath<D>(pub D);
+
+impl<D, const N: usize, const M: usize, const P: usize> Model<N, M, P> for WithoutFastPath<D>
+where
+    D: Model<N, M, P>,
+{
+    fn control_min(&self) -> Control<M> {
+        self.0.control_min()
+    }
+    fn control_max(&self) -> Control<M> {
+        self.0.control_max()
+    }
+    fn disturbance_min(&self) -> Disturbance<P> {
+        self.0.disturbance_min()
+    }
+    fn disturbance_max(&self) -> Disturbance<P> {
+        self.0.disturbance_max()
+    }
+    fn dynamics(&self, x: &State<N>, u: &Control<M>, d: &Disturbance<P>) -> State<N> {
+        self.0.dynamics(x, u, d)
+    }
+    fn running_cost(&self, x: &State<N>, u: &Control<M>) -> f64 {
+        self.0.running_cost(x, u)
+    }
+    fn satisfies_state_constraint(&self, x: &State<N>) -> bool {
+        self.0.satisfies_state_constraint(x)
+    }
+    fn normalize_state(&self, x: &State<N>) -> State<N> {
+        self.0.normalize_state(x)
+    }
+    fn step(&self, x: &State<N>, u: &Control<M>, d: &Disturbance<P>, dt: f64) -> StepOutcome<N> {
+        self.0.step(x, u, d, dt)
+    }
+}
+
+impl<D, const N: usize, const M: usize, const P: usize> BangBangDesign<N, M, P>
+    for WithoutFastPath<D>
+where
+    D: BangBangDesign<N, M, P>,
+{
+    fn in_target(&self, x: &State<N>) -> bool {
+        self.0.in_target(x)
+    }
+    fn in_terminal_set(&self, x: &State<N>) -> bool {
+        self.0.in_terminal_set(x)
+    }
+    fn terminal_cost(&self, x: &State<N>) -> f64 {
+        self.0.terminal_cost(x)
+    }
+    fn sigma_aux(&self, x: &State<N>) -> Control<M> {
+        self.0.sigma_aux(x)
+    }
+    fn sampling_interval(&self) -> f64 {
+        self.0.sampling_interval()
+    }
+    fn prediction_steps(&self) -> usize {
+        self.0.prediction_steps()
+    }
+}
+
+impl<D, const N: usize, const M: usize, const P: usize> SolverModel<N, M, P> for WithoutFastPath<D> where
+    D: BangBangDesign<N, M, P>
+{
 }

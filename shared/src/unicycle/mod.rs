@@ -121,7 +121,10 @@ impl Unicycle {
 }
 
 /// `∫₀^dt wrap(θ₀ + ω t)² dt` for `θ₀ ∈ [−π, π)`, splitting at each wrap.
-fn wrapped_square_integral(theta0: f64, rate: f64, dt: f64) -> f64 {
+///
+/// Public so that a solver's specialised rotation step can reuse it and stay
+/// bit-identical to [`Unicycle::closed_form_step`].
+pub fn wrapped_square_integral(theta0: f64, rate: f64, dt: f64) -> f64 {
     // ∫_{t0}^{t1} (a + b t)² dt
     let piece = |a: f64, t0: f64, t1: f64| -> f64 {
         let b = rate;

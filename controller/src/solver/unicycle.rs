@@ -1,0 +1,299 @@
+//! The unicycle's `k_aux` interval, bit for bit equal to the generic path
+//! ([`generic_aux_interval`]) and several times faster.
+//!
+//! The tail (`k_aux` on intervals `N_c+1…N_p`) is nearly all of the
+//! solver's work, and profiling the generic interval showed where it goes:
+//! `hypot` (five per step: `Θ`, the two aim angles, both ends in `X`), `fmod`
+//! (inside every `wrap_to_pi`), two `atan2` for the heading cone, one
+//! `sin_cos`. The kernel removes them without changing a single result:
+//!
+//! * **Radius tests** `hypot(x, y) ≤ r` are decided from `x² + y²` unless it
+//!   lies within a relative `1e-12` of `r²`, where `hypot` is called. The
+//!   rounding of `x² + y²` and of `hypot` is a few `1e-16`, so outside that
+//!   band both answers agree.
+//! * **Wrapping**: `wrap_to_pi(a) = fmod(a + π, 2π) − π`, and `fmod(y, 2π)`
+//!   is exactly `y` when `0 ≤ y < 2π`, so the same formula without the
+//!   `fmod` gives the same bits in that (usual) case.
+//! * **The cone while driving straight.** The heading `θ` is inside the
+//!   cone from `φ_m` to `φ_M` (the directions to the two aim points) iff it
+//!   lies in the wedge `cross(d_m, h) ≥ 0, cross(h, d_M) ≥ 0`. The exact
+//!   `σ_aux` carries `CONE_EDGE_TOLERANCE_RAD = 1e-9` of slack on both edges
+//!   and is accurate to ~`1e-14`, so when the cross products certify the
+//!   heading inside the cone up to `1e-10` the exact answer is "forward" —
+//!   without any `atan2`. Anything not certified (near an edge, inside the
+//!   `ε1`-disk, a degenerate cone) takes the exact cone, cached by position:
+//!   a rotation step leaves the position unchanged, so a whole rotation
+//!   phase computes the cone once.
+//! * **The step** repeats the arithmetic of
+//!   [`Unicycle::closed_form_step`] expression for expression (Rust does not
+//!   contract or reorder floating-point operations), with `sin_cos θ`
+//!   cached: it is constant while driving straight.
+//!
+//! `Formulas::Literal` takes the generic path. The test below compares the
+//! kernel with the generic path on whole tail rollouts, bit for bit.
+
+use super::model::{generic_aux_interval, AuxMemo, Interval, SolverModel};
+use shared::model::{Disturbance, State};
+use shared::unicycle::geometry::{HeadingCone, CONE_EDGE_TOLERANCE_RAD};
+use shared::unicycle::{
+    wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM,
+};
+use std::f64::consts::{PI, TAU};
+
+/// Relative band around `r²` inside which a radius test calls `hypot`.
+const RADIUS_BAND: f64 = 1e-12;
+/// A cross product certifies "inside the cone" above `−CONE_CERTIFY · |d|₁`
+/// (an angle of about `−1.4e-10` rad, well inside the `1e-9` edge slack).
+const CONE_CERTIFY: f64 = 1e-10;
+/// Below this `|sin|` of the cone width the certificate is not attempted.
+const CONE_DEGENERATE: f64 = 1e-9;
+
+/// [`shared::angle::wrap_to_pi`], bit for bit, without `fmod` in the usual case.
+#[inline]
+pub(crate) fn wrap_to_pi(angle: f64) -> f64 {
+    let shifted = angle + PI;
+    let reduced = if (0.0..TAU).contains(&shifted) {
+        shifted
+    } else {
+        shifted.rem_euclid(TAU)
+    };
+    let wrapped = reduced - PI;
+    if wrapped >= PI {
+        wrapped - TAU
+    } else {
+        wrapped
+    }
+}
+
+/// `x.hypot(y) <= limit`, bit for bit, calling `hypot` only near the edge.
+#[inline]
+pub(crate) fn radius_at_most(x: f64, y: f64, limit: f64) -> bool {
+    let squared = x * x + y * y;
+    let limit_squared = limit * limit;
+    if squared <= limit_squared * (1.0 - RADIUS_BAND) {
+        true
+    } else if squared >= limit_squared * (1.0 + RADIUS_BAND) {
+        false
+    } else {
+        x.hypot(y) <= limit
+    }
+}
+
+/// `true` only if the exact `σ_aux` at `(px, py)` (outside the `ε1`-disk)
+/// is `≥ 0` in both components for the heading `(cos, sin)`: forward.
+/// `false` means "not certified", not "not forward".
+#[inline]
+fn surely_forward(eps0: f64, px: f64, py: f64, (sin, cos): (f64, f64)) -> bool {
+    // The aim points of the corrected φ1, φ2 (geometry::phi1, phi2).
+    let aim_x = if px >= 0.0 { eps0 } else { -eps0 };
+    let aim_y = if py >= 0.0 { eps0 } else { -eps0 };
+    let (d1x, d1y) = (aim_x - px, -py);
+    let (d2x, d2y) = (-px, aim_y - py);
+    let n1 = d1x.abs() + d1y.abs();
+    let n2 = d2x.abs() + d2y.abs();
+    let cross12 = d1x * d2y - d1y * d2x;
+    if cross12.abs() <= CONE_DEGENERATE * n1 * n2 {
+        return false;
+    }
+    // φ_m is the end from which the other lies anticlockwise (short arc).
+    let (mx, my, nm, bx, by, nb) = if cross12 > 0.0 {
+        (d1x, d1y, n1, d2x, d2y, n2)
+    } else {
+        (d2x, d2y, n2, d1x, d1y, n1)
+    };
+    let after_min = mx * sin - my * cos; // cross(d_m, h)
+    let before_max = cos * by - sin * bx; // cross(h, d_M)
+    let towards = cos * (mx + bx) + sin * (my + by); // h · bisector direction
+    towards > 0.0 && after_min > -CONE_CERTIFY * nm && before_max > -CONE_CERTIFY * nb
+}
+
+/// `sin θ, cos θ`, cached by the bits of `θ`.
+#[inline]
+fn trig(memo: &mut AuxMemo, theta: f64) -> (f64, f64) {
+    if !(memo.trig_valid && memo.trig_key == theta.to_bits()) {
+        let (sin, cos) = theta.sin_cos();
+        memo.trig_valid = true;
+        memo.trig_key = theta.to_bits();
+        memo.trig = [sin, cos];
+    }
+    (memo.trig[0], memo.trig[1])
+}
+
+/// The exact `σ_aux` signs at `(px, py, θ)` with the cone cached by position
+/// (`HeadingCone::sigma_aux` with the `fmod`-free wrap).
+#[inline]
+fn exact_signs(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, theta: f64) -> [bool; 2] {
+    let key = [px.to_bits(), py.to_bits()];
+    if !(memo.valid && memo.key == key) {
+        let cone = HeadingCone::at(model.params(), px, py);
+        let half_width = 0.5 * cone.width();
+        memo.valid = true;
+        memo.key = key;
+        memo.data = [
+            cone.phi_min + half_width,
+            half_width + CONE_EDGE_TOLERANCE_RAD,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+    }
+    let (bisector, reach) = (memo.data[0], memo.data[1]);
+    let offset = wrap_to_pi(theta - bisector);
+    [reach - offset >= 0.0, offset + reach >= 0.0]
+}
+
+impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
+    fn aux_interval(
+        &self,
+        x: &State<STATE_DIM>,
+        d: &Disturbance<DISTURBANCE_DIM>,
+        memo: &mut AuxMemo,
+    ) -> Interval<STATE_DIM> {
+        let params = self.params();
+        if params.formulas != Formulas::Corrected {
+            return generic_aux_interval(self, x, d);
+        }
+        let (px, py) = (x[0], x[1]);
+        let theta = wrap_to_pi(x[2]);
+        let in_disk = radius_at_most(px, py, params.eps1);
+        if in_disk && theta.abs() <= params.eps2 {
+            return Interval::InTarget;
+        }
+        // Rotating on the spot (same position as the last exact cone): the
+        // cached cone is cheaper than a certificate and needs no sin_cos.
+        let rotating = memo.valid && memo.key == [px.to_bits(), py.to_bits()];
+        let [s1, s2] =
+            if !rotating && !in_disk && surely_forward(params.eps0, px, py, trig(memo, theta)) {
+                [true, true]
+            } else {
+                exact_signs(self, memo, px, py, x[2])
+            };
+        // bang_bang over the box [−1, 1]².
+        let u = [if s1 { 1.0 } else { -1.0 }, if s2 { 1.0 } else { -1.0 }];
+        let gain = 1.0 + d[0];
+        let dt = params.delta;
+        let radius = params.radius;
+        // Unicycle::closed_form_step, expression for expression.
+        if u[0] == u[1] {
+            let (sin, cos) = trig(memo, theta);
+            let speed = gain * (u[0] + u[1]);
+            let (ex, ey) = (px + speed * dt * cos, py + speed * dt * sin);
+            let along = px * cos + py * sin;
+            let cost = (px * px + py * py) * dt
+                + along * speed * dt * dt
+                + speed * speed * dt * dt * dt / 3.0
+                + theta * theta * dt;
+            if radius_at_most(px, py, radius) && radius_at_most(ex, ey, radius) {
+                Interval::Next(State::<STATE_DIM>::from([ex, ey, theta]), cost)
+            } else {
+                Interval::LeftX
+            }
+        } else {
+            let rate = gain * (u[0] - u[1]);
+            let cost = (px * px + py * py) * dt + wrapped_square_integral(theta, rate, dt);
+            if radius_at_most(px, py, radius) {
+                let next = wrap_to_pi(theta + rate * dt);
+                Interval::Next(State::<STATE_DIM>::from([px, py, next]), cost)
+            } else {
+                Interval::LeftX
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::disturbance::unit_interval;
+    use shared::unicycle::UnicycleParams;
+
+    fn same(a: &Interval<3>, b: &Interval<3>) -> bool {
+        match (a, b) {
+            (Interval::Next(x, c), Interval::Next(y, e)) => {
+                c.to_bits() == e.to_bits()
+                    && x.iter()
+                        .zip(y.iter())
+                        .all(|(p, q)| p.to_bits() == q.to_bits())
+            }
+            _ => a == b,
+        }
+    }
+
+    #[test]
+    fn wrap_and_radius_equal_the_shared_functions_bit_for_bit() {
+        let specials = [
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            TAU,
+            -TAU,
+            3.0 * PI,
+            PI - 1e-16,
+            -PI + 1e-16,
+            1e300,
+            -7.5,
+        ];
+        for (i, a) in specials
+            .into_iter()
+            .chain((0..20_000).map(|i| 40.0 * (unit_interval(3, i) - 0.5)))
+            .enumerate()
+        {
+            assert_eq!(
+                wrap_to_pi(a).to_bits(),
+                shared::angle::wrap_to_pi(a).to_bits(),
+                "{i}: {a}"
+            );
+        }
+        for i in 0..20_000 {
+            let r = 1.0 + 4e-12 * (unit_interval(4, i) - 0.5);
+            let a = TAU * unit_interval(5, i);
+            let (x, y) = (r * a.cos(), r * a.sin());
+            assert_eq!(radius_at_most(x, y, 1.0), x.hypot(y) <= 1.0, "{x} {y}");
+        }
+    }
+
+    /// Whole tail rollouts under piecewise-constant `d`, fast against
+    /// generic, every interval compared bit for bit.
+    #[test]
+    fn the_kernel_equals_the_generic_interval_bit_for_bit() {
+        let model = Unicycle::new(UnicycleParams::default()).unwrap();
+        let d_max = model.params().d_max;
+        let mut memo = AuxMemo::default();
+        let mut steps = 0usize;
+        for i in 0..3000u64 {
+            let r = unit_interval(7, 4 * i).sqrt();
+            let a = TAU * unit_interval(7, 4 * i + 1);
+            let th = PI * (2.0 * unit_interval(7, 4 * i + 2) - 1.0);
+            let mut x = Unicycle::state(r * a.cos(), r * a.sin(), th);
+            if i < 8 {
+                // On the axes and at the origin, where aim points switch.
+                x = Unicycle::state(
+                    [0.0, -0.0, 0.5, 0.0][i as usize % 4],
+                    [0.3, 0.0, -0.0, 0.0][i as usize % 4],
+                    th,
+                );
+            }
+            let mut level = unit_interval(8, i);
+            for k in 0..126u64 {
+                if k % 21 == 0 {
+                    level = unit_interval(9, i * 126 + k);
+                }
+                let d = Disturbance::<1>::from([d_max * (2.0 * level - 1.0)]);
+                let fast = model.aux_interval(&x, &d, &mut memo);
+                let slow = generic_aux_interval(&model, &x, &d);
+                assert!(
+                    same(&fast, &slow),
+                    "state {x:?} d {d:?}: {fast:?} vs {slow:?}"
+                );
+                steps += 1;
+                match fast {
+                    Interval::Next(next, _) => x = next,
+                    _ => break,
+                }
+            }
+        }
+        assert!(steps > 100_000, "{steps}");
+    }
+}
