@@ -11,7 +11,7 @@
 //! 1 a process failed or the run was interrupted, 2 bad input.
 
 mod args;
-mod children;
+pub(crate) mod children;
 mod progress;
 
 pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};

@@ -8,4 +8,5 @@ pub mod closed_loop;
 pub mod exit;
 pub mod experiments;
 pub mod launcher;
+pub mod replay;
 pub mod sim;

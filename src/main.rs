@@ -9,9 +9,9 @@
 //!
 //! Exit codes: 0 success (for `sim`: Θ reached), 1 failure, 2 bad input
 //! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
-//! 4 the state left X.
+//! 4 the state left X, 5 (`replay`) a command differs from the recorded one.
 
-use minmax_mpc::{exit, experiments, launcher, sim};
+use minmax_mpc::{exit, experiments, launcher, replay, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -45,10 +45,12 @@ enum Command {
     Recorder(recorder::cli::RecorderArgs),
     /// Regenerate the tables and plots under docs/results/ (issue 7).
     Experiments(experiments::ExperimentsArgs),
+    /// Republish a recording's states to a controller and compare its commands (docs/replay.md).
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match Cli::try_parse_from(replay::plant_replay_alias(std::env::args_os().collect())) {
         Ok(cli) => cli,
         Err(error) => {
             // clap prints help/version to stdout with exit 0, usage errors with 2.
@@ -67,6 +69,7 @@ fn main() -> ExitCode {
         Command::Controller(args) => controller::cli::run(args),
         Command::Recorder(args) => recorder::cli::run(args),
         Command::Experiments(args) => experiments::run(args),
+        Command::Replay(args) => replay::run(args),
     };
     match outcome {
         Ok(code) => code,

@@ -8,7 +8,8 @@
 //! set-up ([`foxglove`], [`scene`]); run metadata and the scenario as an
 //! attachment ([`metadata`]). [`recording`] ties these together per sample,
 //! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`inspect`] and
-//! [`verify`] read a file back. See `docs/recording.md`.
+//! [`verify`] read a file back; [`read`] gives its samples and commands
+//! back as payloads (for `replay`). See `docs/recording.md`.
 #![warn(missing_docs)]
 
 pub mod cli;
@@ -16,6 +17,7 @@ pub mod clock;
 pub mod foxglove;
 pub mod inspect;
 pub mod metadata;
+pub mod read;
 pub mod recording;
 pub mod records;
 pub mod scan;

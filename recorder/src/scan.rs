@@ -165,6 +165,15 @@ pub fn scan_file(path: &Path) -> Result<Scan, ScanOpenError> {
 
 /// Scans an MCAP file held in memory.
 pub fn scan_bytes(bytes: &[u8]) -> Scan {
+    scan_bytes_visiting(bytes, |_, _| {})
+}
+
+/// Scans an MCAP file held in memory and shows every record to `visit`
+/// first, with the scan so far (so a message's channel is already in
+/// [`Scan::channels`]). Readers that need message payloads or attachment
+/// data ([`crate::read`]) use this, so there is one pass with one set of
+/// CRC checks rather than a second reader.
+pub fn scan_bytes_visiting(bytes: &[u8], mut visit: impl FnMut(&Scan, &Record<'_>)) -> Scan {
     let mut scan = Scan {
         file_bytes: bytes.len() as u64,
         ..Scan::default()
@@ -201,6 +210,7 @@ pub fn scan_bytes(bytes: &[u8]) -> Scan {
                 break;
             }
         };
+        visit(&scan, &record);
         on_record(&mut scan, &mut schemas, record);
     }
     if scan.error.is_none() && !scan.saw_footer {
