@@ -6,13 +6,54 @@
 mod common;
 
 use common::{control, interval, model, random_states, strategy, Scenarios};
+use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
 use controller::solver::lp::LpWorkspace;
+use controller::solver::WithoutFastPath;
 use controller::solver::{
     SolveError, SolveStatus, Solver, SolverModel, SolverSettings, SolverSetupError,
 };
 use nalgebra::SVector;
 use shared::model::{k_lambda, BangBangDesign, Control, Disturbance, Model, State};
 use shared::unicycle::UnicycleState;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts the heap allocations of the current thread (tests run in
+/// parallel threads, so a global count would mix them up).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_allocation() {
+    let _ = ALLOCATIONS.try_with(|count| count.set(count.get() + 1));
+}
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
+
+// SAFETY: forwards every call to the system allocator unchanged.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// The solver settings matching [`Scenarios`]: constant tail signals.
 fn constant_tail(nc: usize) -> (SolverSettings, Scenarios) {
@@ -372,6 +413,66 @@ fn repeated_solves_leave_every_capacity_unchanged() {
 }
 
 #[test]
+fn policy_decisions_allocate_nothing_after_construction() {
+    let m = model();
+    let d_max = m.params().d_max;
+    for (control_steps, adversary) in [
+        (1, AdversaryKind::Strong),
+        (2, AdversaryKind::Default),
+        (3, AdversaryKind::Default),
+    ] {
+        let config = PolicyConfig {
+            kind: PolicyKind::Mpc,
+            control_steps,
+            adversary,
+        };
+        let before = allocations();
+        let mut policy = Policy::new(m, config).unwrap();
+        assert!(allocations() > before, "the counter sees the workspace");
+        let mut decisions = 0;
+        for (i, x0) in random_states(4, 17, 1.0).into_iter().enumerate() {
+            let mut x = x0;
+            let d = SVector::from([if i % 2 == 0 { d_max } else { -d_max }]);
+            for _ in 0..if control_steps == 1 { 20 } else { 60 } {
+                if m.in_target(&x) {
+                    break;
+                }
+                let before = allocations();
+                let decision = policy.decide(&x).unwrap();
+                assert_eq!(allocations(), before, "N_c = {control_steps}, x = {x:?}");
+                decisions += 1;
+                x = m.step(&x, &decision.control, &d, m.params().delta).state;
+            }
+        }
+        assert!(decisions > 20, "{decisions}");
+    }
+}
+
+/// The unicycle kernel against the generic `k_aux` interval on whole
+/// solves: identical values, controls and `Λ`, bit for bit.
+#[test]
+fn the_unicycle_kernel_gives_the_generic_solver_result_bit_for_bit() {
+    let m = model();
+    for nc in 1..=3 {
+        let settings = SolverSettings::default_adversary(nc);
+        let mut fast = Solver::new(m, settings.clone()).unwrap();
+        let mut generic = Solver::new(WithoutFastPath(m), settings).unwrap();
+        for x in random_states(if nc == 3 { 15 } else { 60 }, 23, 1.0) {
+            let a = fast.solve(&x, None).unwrap().clone();
+            let b = generic.solve(&x, None).unwrap().clone();
+            assert_eq!(
+                a.value.to_bits(),
+                b.value.to_bits(),
+                "N_c = {nc}, x = {x:?}"
+            );
+            assert_eq!(a.value_kaux.to_bits(), b.value_kaux.to_bits());
+            assert_eq!((a.control, &a.lambdas), (b.control, &b.lambdas));
+            assert_eq!(a.counts.steps, b.counts.steps);
+        }
+    }
+}
+
+#[test]
 fn an_expired_deadline_still_returns_at_most_v0() {
     let m = model();
     let mut solver = Solver::new(m, SolverSettings::default_adversary(3)).unwrap();
@@ -428,5 +529,111 @@ fn the_worst_case_trajectory_starts_at_x_and_stays_in_x() {
         assert!(m.in_target(last) || m.in_terminal_set(last));
         let json = serde_json::to_string(r).unwrap();
         assert!(json.contains("\"status\""));
+    }
+}
+
+/// Diagnostic for `value_increases` (docs/solver.md §7): closed loops under
+/// `d ≡ 0` with scenario sets of growing richness, counting the intervals
+/// where `V(t_{i+1}) > V(t_i) − ∫L` and splitting each increase into the
+/// part the shifted strategy `(Λ2…Λ_Nc, 0)` already shows (the scenario
+/// set / tail) and the part the decrease rule adds. Run with
+/// `cargo test -p controller --release --test solver_properties -- --ignored --nocapture value_increase`.
+#[test]
+#[ignore]
+fn value_increase_diagnostic() {
+    let m = model();
+    let delta = m.params().delta;
+    let starts = random_states(60, 21, 1.0);
+    let zero = SVector::from([0.0]);
+    type Case = (&'static str, Vec<f64>, Vec<f64>, usize, bool);
+    let cases: Vec<Case> = vec![
+        ("nominal only", vec![0.0], vec![0.0], 1, false),
+        ("nominal only, rule on", vec![0.0], vec![0.0], 1, true),
+        (
+            "branch ±1,0; tail 0",
+            vec![-1.0, 0.0, 1.0],
+            vec![0.0],
+            1,
+            false,
+        ),
+        (
+            "branch 0; tail ±1 x1 block",
+            vec![0.0],
+            vec![-1.0, 1.0],
+            1,
+            false,
+        ),
+        (
+            "branch 0; tail 0,±1 x1 block",
+            vec![0.0],
+            vec![-1.0, 0.0, 1.0],
+            1,
+            false,
+        ),
+        (
+            "default, rule off",
+            vec![-1.0, 0.0, 1.0],
+            vec![-1.0, 1.0],
+            2,
+            false,
+        ),
+        ("default", vec![-1.0, 0.0, 1.0], vec![-1.0, 1.0], 2, true),
+    ];
+    for nc in [1, 2] {
+        for (name, branch, tail, blocks, rule) in &cases {
+            let settings = SolverSettings {
+                control_steps: nc,
+                branch_levels: branch.clone(),
+                tail_levels: tail.clone(),
+                tail_blocks: *blocks,
+                enforce_decrease: *rule,
+                ..SolverSettings::default()
+            };
+            let mut solver = Solver::new(m, settings).unwrap();
+            let mut probe = solver.clone();
+            let (mut solves, mut increases, mut shifted_too, mut kept) = (0, 0, 0, 0);
+            let (mut worst, mut worst_at) = (0.0f64, String::new());
+            for x0 in &starts {
+                solver.reset_warm_start();
+                let mut x = *x0;
+                let mut prev: Option<(f64, f64, Vec<shared::model::Lambda<2, 3>>)> = None;
+                for _ in 0..400 {
+                    if m.in_target(&x) {
+                        break;
+                    }
+                    let r = solver.solve(&x, None).unwrap().clone();
+                    solves += 1;
+                    if let Some((before, spent, lambdas)) = &prev {
+                        let bound = before - spent;
+                        if before.is_finite() && r.value > bound + 1e-9 * before.abs().max(1.0) {
+                            increases += 1;
+                            let mut shifted: Vec<_> = lambdas[1..].to_vec();
+                            shifted.push(shared::model::Lambda::zero());
+                            let s = probe.evaluate(&x, &shifted);
+                            if s > bound + 1e-9 * before.abs().max(1.0) {
+                                shifted_too += 1;
+                            }
+                            kept += r.kept_plan as u64;
+                            let excess = (r.value - bound) / before.abs().max(1e-12);
+                            if excess > worst {
+                                worst = excess;
+                                worst_at = format!(
+                                    "x={:.4?} V_prev={before:.6} ∫L={spent:.6} V={:.6} shifted={s:.6} kept={}",
+                                    x.as_slice(),
+                                    r.value,
+                                    r.kept_plan
+                                );
+                            }
+                        }
+                    }
+                    let out = m.step(&x, &r.control, &zero, delta);
+                    prev = Some((r.value, out.running_cost, r.lambdas.clone()));
+                    x = out.state;
+                }
+            }
+            println!(
+                "N_c={nc} {name:32} solves {solves:5} increases {increases:4} (shifted strategy also above: {shifted_too}, kept plan: {kept}) worst relative excess {worst:.2e} {worst_at}"
+            );
+        }
     }
 }
