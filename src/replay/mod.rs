@@ -235,3 +235,28 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         COMMANDS_DIFFER
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn os(args: &[&str]) -> Vec<OsString> {
+        args.iter().map(OsString::from).collect()
+    }
+
+    #[test]
+    fn plant_replay_is_the_replay_command_and_nothing_else_is_rewritten() {
+        assert_eq!(
+            plant_replay_alias(os(&["mm", "plant", "--replay", "f.mcap", "--nc", "1"])),
+            os(&["mm", "replay", "f.mcap", "--nc", "1"])
+        );
+        for unchanged in [
+            &["mm", "plant", "--run-id", "r"][..],
+            &["mm", "replay", "f.mcap"][..],
+            &["mm", "--replay"][..],
+            &["mm"][..],
+        ] {
+            assert_eq!(plant_replay_alias(os(unchanged)), os(unchanged));
+        }
+    }
+}

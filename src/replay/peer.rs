@@ -80,26 +80,29 @@ fn from_metadata(run: &RecordedRun) -> anyhow::Result<Scenario> {
     };
     let invalid =
         |key: &str, value: &str| bad_input(format!("{file}: metadata 'run' {key} = '{value}'"));
-    let mut scenario = Scenario::default();
-    scenario.policy = match get("policy")? {
+    let policy = match get("policy")? {
         "kaux" => ScenarioPolicy::Kaux,
         "mpc" => ScenarioPolicy::Mpc,
         other => return Err(invalid("policy", other)),
     };
     let nc = get("nc")?;
-    scenario.nc = nc.parse().map_err(|_| invalid("nc", nc))?;
-    scenario.adversary = match get("adversary")? {
+    let adversary = match get("adversary")? {
         "default" => ScenarioAdversary::Default,
         "strong" => ScenarioAdversary::Strong,
         other => return Err(invalid("adversary", other)),
     };
     let formulas = get("formulas")?;
-    scenario.formulas = formulas
-        .parse()
-        .map_err(|_| invalid("formulas", formulas))?;
     let delta = get("delta_s")?;
-    scenario.delta = Some(delta.parse().map_err(|_| invalid("delta_s", delta))?);
-    Ok(scenario)
+    Ok(Scenario {
+        policy,
+        nc: nc.parse().map_err(|_| invalid("nc", nc))?,
+        adversary,
+        formulas: formulas
+            .parse()
+            .map_err(|_| invalid("formulas", formulas))?,
+        delta: Some(delta.parse().map_err(|_| invalid("delta_s", delta))?),
+        ..Scenario::default()
+    })
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 
 use recorder::read::{RecordedCommand, RecordedRun};
 use shared::contract::StateSample;
+use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 
 /// One sample to publish.
@@ -64,10 +65,11 @@ pub fn plan(run: &RecordedRun, include_unanswered: bool) -> Plan {
     let mut answers: BTreeMap<u64, RecordedCommand> = BTreeMap::new();
     let mut duplicate_commands = 0;
     for command in &run.commands {
-        if answers.contains_key(&command.answers_sequence) {
-            duplicate_commands += 1;
-        } else {
-            answers.insert(command.answers_sequence, command.clone());
+        match answers.entry(command.answers_sequence) {
+            Entry::Occupied(_) => duplicate_commands += 1,
+            Entry::Vacant(slot) => {
+                slot.insert(command.clone());
+            }
         }
     }
     let mut states: Vec<&StateSample> = run.states.iter().collect();

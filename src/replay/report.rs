@@ -7,9 +7,9 @@ use super::plan::Plan;
 use serde::Serialize;
 use std::fmt::Write;
 
-/// The `--json` summary of a replay.
+/// How the replay was set up.
 #[derive(Debug, Clone, Serialize)]
-pub struct ReplaySummary {
+pub struct Setup {
     /// The recording.
     pub file: String,
     /// The recording was whole (a truncated one is replayed up to its cut).
@@ -18,12 +18,20 @@ pub struct ReplaySummary {
     pub controller: &'static str,
     /// Run id of the replay's services.
     pub run_id: String,
-    /// The controller's policy, `N_c` and adversary.
+    /// The controller's policy.
     pub policy: String,
     /// `N_c`.
     pub nc: usize,
     /// The MPC's adversary.
     pub adversary: String,
+}
+
+/// The `--json` summary of a replay (the [`Setup`] fields first, flat).
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplaySummary {
+    /// How the replay was set up.
+    #[serde(flatten)]
+    pub setup: Setup,
     /// State samples in the file.
     pub samples_in_file: usize,
     /// Commands in the file.
@@ -54,36 +62,11 @@ pub struct ReplaySummary {
     pub identical: bool,
 }
 
-/// How the replay was set up (for the summary).
-#[derive(Debug, Clone)]
-pub struct Setup {
-    /// The recording.
-    pub file: String,
-    /// The recording was whole.
-    pub file_complete: bool,
-    /// `started` or `external`.
-    pub controller: &'static str,
-    /// Run id.
-    pub run_id: String,
-    /// Policy name.
-    pub policy: String,
-    /// `N_c`.
-    pub nc: usize,
-    /// Adversary name.
-    pub adversary: String,
-}
-
 impl ReplaySummary {
     /// The summary of a finished replay.
     pub fn new(setup: Setup, plan: &Plan, counts: DriveCounts, comparison: Comparison) -> Self {
         Self {
-            file: setup.file,
-            file_complete: setup.file_complete,
-            controller: setup.controller,
-            run_id: setup.run_id,
-            policy: setup.policy,
-            nc: setup.nc,
-            adversary: setup.adversary,
+            setup,
             samples_in_file: plan.states_in_file,
             commands_in_file: plan.commands_in_file,
             samples_replayed: counts.replayed,
@@ -104,16 +87,17 @@ impl ReplaySummary {
     /// The human-readable report.
     pub fn text(&self) -> String {
         let mut out = String::new();
-        let complete = if self.file_complete {
+        let setup = &self.setup;
+        let complete = if setup.file_complete {
             ""
         } else {
             " (INCOMPLETE file: replayed up to its cut)"
         };
-        let _ = writeln!(out, "replay of {}{complete}", self.file);
+        let _ = writeln!(out, "replay of {}{complete}", setup.file);
         let _ = writeln!(
             out,
             "controller: {} (policy {}, N_c {}, adversary {}), run id {}",
-            self.controller, self.policy, self.nc, self.adversary, self.run_id
+            setup.controller, setup.policy, setup.nc, setup.adversary, setup.run_id
         );
         let unanswered = if self.unanswered_published {
             "published, not compared"
