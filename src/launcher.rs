@@ -8,7 +8,11 @@
 //! X left or t-max) shuts down in order: the plant exits after its stop
 //! answer, then the controller and the recorder get SIGTERM. The summary
 //! names the MCAP file. Exit code: 0 Θ reached, 3 not reached, 4 left X,
-//! 1 a process failed or the run was interrupted, 2 bad input.
+//! 1 a process failed, 2 bad input, 130 / 143 interrupted by SIGINT /
+//! SIGTERM (the controller is stopped first, so the plant's last command is
+//! a stop; then the plant; then the recorder finishes the file). The
+//! children run in their own process group, so a terminal's Ctrl-C reaches
+//! only the launcher, which stops them in that order.
 
 mod args;
 pub(crate) mod children;
@@ -21,7 +25,9 @@ use anyhow::Context;
 use children::ChildProcess;
 use progress::Progress;
 use serde::Serialize;
-use shared::contract::ports::{create_node, port_counts, sleep, termination_requested};
+use shared::contract::ports::{
+    create_run_node, port_counts, sleep, termination_signal, Termination,
+};
 use shared::contract::{state_flags, ServiceNames, StateSample, STATE_QOS};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
@@ -96,7 +102,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&files.scenario, scenario.to_toml_string())
         .with_context(|| format!("writing {}", files.scenario.display()))?;
 
-    let node = create_node("launcher")?;
+    let node = create_run_node(&scenario.run_id, "launcher")?;
     let common = |role: &str| -> Vec<String> {
         let mut v = vec![role.to_string(), "--run-id".into(), scenario.run_id.clone()];
         v.extend(["--scenario".into(), path_arg(&files.scenario)]);
@@ -151,19 +157,35 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         plant.as_mut(),
     )?;
 
-    // Shutdown order: the plant has had its stop answer and exits by itself;
-    // then the controller, then the recorder (so it records everything).
-    let plant_status = plant.as_mut().map(|p| {
-        if p.wait_for_exit(Duration::from_secs(3)).is_none() {
-            p.stop(Duration::from_secs(3)).0
-        } else {
-            p.poll()
+    let (plant_status, controller_status, recorder_status) = match outcome {
+        Watched::Interrupted(_) => {
+            // Stop the controller first: on SIGTERM it answers the last
+            // sample with a stop command, which the plant holds (and the
+            // realtime watchdog holds u = 0 anyway once commands stop).
+            // Then the plant, then the recorder, so it records all of it.
+            let (controller_status, _) = controller.stop(Duration::from_secs(5));
+            let plant_status = plant.as_mut().map(|p| p.stop(Duration::from_secs(3)).0);
+            let _ = progress.step(Duration::ZERO);
+            let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+            (plant_status, controller_status, recorder_status)
         }
-    });
-    let (controller_status, _) = controller.stop(Duration::from_secs(5));
-    // Drain what arrived during shutdown.
-    let _ = progress.step(Duration::ZERO);
-    let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+        _ => {
+            // The plant has had its stop answer and exits by itself; then
+            // the controller, then the recorder (so it records everything).
+            let plant_status = plant.as_mut().map(|p| {
+                if p.wait_for_exit(Duration::from_secs(3)).is_none() {
+                    p.stop(Duration::from_secs(3)).0
+                } else {
+                    p.poll()
+                }
+            });
+            let (controller_status, _) = controller.stop(Duration::from_secs(5));
+            // Drain what arrived during shutdown.
+            let _ = progress.step(Duration::ZERO);
+            let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+            (plant_status, controller_status, recorder_status)
+        }
+    };
 
     let last = progress.last_sample;
     let summary = RunSummary {
@@ -199,7 +221,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         Watched::Finished if summary.reached => exit::SUCCESS,
         Watched::Finished if summary.left_x => exit::LEFT_X,
         Watched::Finished => exit::NOT_REACHED,
-        Watched::Interrupted | Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
+        Watched::Interrupted(signal) => signal.exit_code(),
+        Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
     }))
 }
 
@@ -242,7 +265,7 @@ enum Watched {
     /// The plant published its final sample.
     Finished,
     /// SIGINT/SIGTERM to the launcher.
-    Interrupted,
+    Interrupted(Termination),
     /// A child exited before the end.
     ChildFailed(String),
     /// No final sample within the wall-clock limit.
@@ -265,8 +288,8 @@ fn watch(
         if progress.step(Duration::from_millis(100))? {
             return Ok(Watched::Finished);
         }
-        if termination_requested(node) {
-            return Ok(Watched::Interrupted);
+        if let Some(signal) = termination_signal(node) {
+            return Ok(Watched::Interrupted(signal));
         }
         if let Some(status) = controller.poll() {
             return Ok(Watched::ChildFailed(format!(
@@ -300,7 +323,10 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
         ),
         Watched::Finished if summary.left_x => println!("the state LEFT X"),
         Watched::Finished => println!("did not reach Θ by t-max"),
-        Watched::Interrupted => println!("interrupted"),
+        Watched::Interrupted(signal) => println!(
+            "interrupted ({signal:?}): controller, plant and recorder stopped in that order; exit code {}",
+            signal.exit_code()
+        ),
         Watched::ChildFailed(why) => println!("failed: {why}"),
         Watched::TimedOut => println!("failed: no final sample within the wall-clock limit"),
     }

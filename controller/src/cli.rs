@@ -7,7 +7,8 @@ use crate::node::{Controller, ControllerPorts};
 use crate::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
 use anyhow::Context;
 use clap::Args;
-use shared::contract::ports::create_node;
+use shared::contract::liveness::Liveness;
+use shared::contract::ports::create_run_node;
 use shared::contract::ServiceNames;
 use shared::scenario::{BadInput, Scenario, ScenarioAdversary, ScenarioPolicy};
 use shared::unicycle::Unicycle;
@@ -47,10 +48,16 @@ pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
     let policy = Policy::new(model, policy_config(&scenario))
         .map_err(|e| BadInput(format!("policy: {e}")))?;
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
-    let node = create_node("controller")?;
+    let node = create_run_node(&scenario.run_id, "controller")?;
     let ports =
         ControllerPorts::open(&node, &names).context("opening the controller's services")?;
-    let mut controller = Controller::new(&node, ports, policy, model);
+    let mut controller = Controller::new(
+        &node,
+        ports,
+        policy,
+        model,
+        Liveness::new(&node, &scenario.run_id),
+    );
     controller.run()?;
     Ok(ExitCode::SUCCESS)
 }

@@ -10,7 +10,8 @@ use crate::simulator::Simulator;
 use crate::stats::Outcome;
 use anyhow::Context;
 use clap::Args;
-use shared::contract::ports::create_node;
+use shared::contract::liveness::Liveness;
+use shared::contract::ports::create_run_node;
 use shared::contract::ServiceNames;
 use shared::scenario::{BadInput, ClockMode, Scenario};
 use shared::unicycle::Unicycle;
@@ -66,7 +67,7 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
     let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
     let delta = model.params().delta;
 
-    let node = create_node("plant")?;
+    let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names).context("opening the plant's services")?;
     let settings = PlantSettings {
         max_steps: (scenario.t_max / delta).ceil() as u64,
@@ -81,6 +82,7 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
         Simulator::new(model, disturbance, x0),
         settings,
         lockstep,
+        Liveness::new(&node, &scenario.run_id),
     );
     plant.event(
         shared::contract::EventLevel::Info,

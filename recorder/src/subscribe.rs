@@ -14,6 +14,7 @@
 //! first receives (the state service keeps a history of one, so that is the
 //! current sample) and says so on `/log`.
 
+use crate::foxglove::LogLevel;
 use crate::recording::Recording;
 use crate::writer::RecordingWriteError;
 use iceoryx2::port::listener::Listener;
@@ -22,6 +23,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
+use shared::contract::liveness::{Liveness, PeerChange};
+use shared::contract::ports;
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
     ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
@@ -87,10 +90,18 @@ struct Subscription<P: Debug + ZeroCopySend + 'static> {
     listener: Listener<ipc::Service>,
 }
 
-fn service_name(name: &str) -> Result<ServiceName, SubscribeError> {
-    ServiceName::new(name).map_err(|error| SubscribeError::Service {
+/// The contract's open helpers, with their error in this module's terms.
+fn open_pubsub<P: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    qos: &Qos,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, P, ()>,
+    SubscribeError,
+> {
+    ports::open_pubsub::<P>(node, name, qos).map_err(|error| SubscribeError::Service {
         service: name.to_string(),
-        reason: format!("{error:?}"),
+        reason: error.to_string(),
     })
 }
 
@@ -99,42 +110,13 @@ fn open_event(
     name: &str,
     qos: &Qos,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, SubscribeError> {
-    node.service_builder(&service_name(name)?)
-        .event()
-        .max_notifiers(qos.max_notifiers)
-        .max_listeners(qos.max_listeners)
-        .max_nodes(qos.max_nodes)
-        .open_or_create()
-        .map_err(|error| SubscribeError::Service {
-            service: name.to_string(),
-            reason: format!("{error:?} (event service)"),
-        })
+    ports::open_event(node, name, qos).map_err(|error| SubscribeError::Service {
+        service: name.to_string(),
+        reason: error.to_string(),
+    })
 }
 
-fn open_pubsub<P: Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
-    name: &str,
-    qos: &Qos,
-) -> Result<
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, P, ()>,
-    SubscribeError,
-> {
-    node.service_builder(&service_name(name)?)
-        .publish_subscribe::<P>()
-        .history_size(qos.history_size)
-        .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
-        .max_publishers(qos.max_publishers)
-        .max_subscribers(qos.max_subscribers)
-        .max_nodes(qos.max_nodes)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|error| SubscribeError::Service {
-            service: name.to_string(),
-            reason: format!("{error:?}"),
-        })
-}
-
-impl<P: Debug + ZeroCopySend + 'static> Subscription<P> {
+impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
     fn open(node: &Node<ipc::Service>, name: &str, qos: &Qos) -> Result<Self, SubscribeError> {
         let port_error = |port, error: &dyn Debug| SubscribeError::Port {
             port,
@@ -189,6 +171,7 @@ pub struct Subscriptions {
     event_publisher: Publisher<ipc::Service, Event, ()>,
     event_notifier: Notifier<ipc::Service>,
     signalled_at_open: bool,
+    run_id: String,
     node: Node<ipc::Service>,
 }
 
@@ -197,7 +180,7 @@ impl Subscriptions {
     pub fn open(names: &ServiceNames) -> Result<Self, SubscribeError> {
         // The contract's node constructor: named after the role (visible in
         // iceoryx2's node list) and with iceoryx2's log level at Error.
-        let node = shared::contract::ports::create_node("recorder")
+        let node = ports::create_run_node(&names.run_id, "recorder")
             .map_err(|error| SubscribeError::Node(error.to_string()))?;
         // iceoryx2 installs its SIGINT/SIGTERM handler on the first check;
         // do it before subscribing, so a launcher that sees the subscriber
@@ -226,6 +209,7 @@ impl Subscriptions {
             event_publisher,
             event_notifier,
             signalled_at_open,
+            run_id: names.run_id.clone(),
             node,
         })
     }
@@ -291,6 +275,7 @@ impl Subscriptions {
             );
         }
         let mut stop_at: Option<Instant> = None;
+        let mut liveness = Liveness::new(&self.node, &self.run_id);
         if self.signalled_at_open {
             self.drain_all(recording)?;
             return Ok(StopReason::Signal);
@@ -306,7 +291,13 @@ impl Subscriptions {
             if stop_at.is_some_and(|at| now >= at) {
                 return Ok(StopReason::RunEnded);
             }
-            let mut timeout = recording.writer_mut().time_until_flush(now);
+            if liveness.due(now) {
+                self.check_peers(&mut liveness, recording)?;
+            }
+            let mut timeout = recording
+                .writer_mut()
+                .time_until_flush(now)
+                .min(liveness.next_check().saturating_duration_since(now));
             if let Some(at) = stop_at {
                 timeout = timeout.min(at.saturating_duration_since(now));
             }
@@ -327,6 +318,33 @@ impl Subscriptions {
                 return Ok(StopReason::Signal);
             }
         }
+    }
+
+    /// Lists the run's nodes (see [`shared::contract::liveness`]): each
+    /// peer that appeared, died or left goes on `/log` and to the other
+    /// processes as an event; a dead peer's stale resources are removed.
+    fn check_peers(
+        &self,
+        liveness: &mut Liveness,
+        recording: &mut Recording,
+    ) -> Result<(), RunError> {
+        match liveness.check() {
+            Ok(changes) => {
+                for change in changes {
+                    let level = match change {
+                        PeerChange::Died { .. } => LogLevel::Warning,
+                        _ => LogLevel::Info,
+                    };
+                    recording.log(level, &change.to_string())?;
+                    let event = change.event(EventSource::Recorder, f64::NAN, u64::MAX);
+                    if self.event_publisher.send_copy(event).is_ok() {
+                        let _ = self.event_notifier.notify();
+                    }
+                }
+            }
+            Err(error) => recording.log(LogLevel::Warning, &error.to_string())?,
+        }
+        Ok(())
     }
 
     /// The node's name (for diagnostics).

@@ -21,6 +21,9 @@ impl ChildProcess {
         let mut command = Command::new(exe);
         command
             .arg0(role)
+            // Own process group: a terminal's Ctrl-C goes to the launcher
+            // only, which then stops the children in a safe order.
+            .process_group(0)
             .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::null());

@@ -19,6 +19,7 @@ mod screen;
 pub use screen::{screen, Rejection, SequenceTracker};
 
 use crate::policy::{Policy, PolicyError};
+use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
     Command, Diagnostics, Event, EventCode, EventLevel, EventSource, ServiceNames, StateSample,
@@ -80,6 +81,7 @@ pub struct Controller<'a> {
     counters: ControllerCounters,
     commands_sent: u64,
     diagnostics: Diagnostics,
+    liveness: Liveness,
 }
 
 impl<'a> Controller<'a> {
@@ -89,6 +91,7 @@ impl<'a> Controller<'a> {
         ports: ControllerPorts,
         policy: Policy<Unicycle>,
         model: Unicycle,
+        liveness: Liveness,
     ) -> Self {
         Self {
             node,
@@ -99,7 +102,40 @@ impl<'a> Controller<'a> {
             counters: ControllerCounters::default(),
             commands_sent: 0,
             diagnostics: Diagnostics::empty(0, 0.0),
+            liveness,
         }
+    }
+
+    /// Checks the run's peers (if due, or at once with `force`), reports
+    /// each change as an event and removes dead peers' stale resources.
+    /// When a new plant appears (a restarted plant numbers its samples from
+    /// 0 again) the sequence tracker starts afresh; returns whether it did.
+    fn check_peers(&mut self, force: bool) -> bool {
+        if !force && !self.liveness.due(Instant::now()) {
+            return false;
+        }
+        let mut plant_appeared = false;
+        let result = self.liveness.check().map(|changes| {
+            for change in changes {
+                plant_appeared |= !change.is_gone() && change.role() == "plant";
+                let event = change.event(EventSource::Controller, f64::NAN, u64::MAX);
+                let _ = self.ports.events.send(event);
+            }
+        });
+        if let Err(error) = result {
+            let text = error.to_string();
+            self.event(
+                EventLevel::Warn,
+                EventCode::PeerGone,
+                f64::NAN,
+                u64::MAX,
+                &text,
+            );
+        }
+        if plant_appeared {
+            self.tracker = SequenceTracker::default();
+        }
+        plant_appeared
     }
 
     /// Runs until a termination signal; then sends a stop command
@@ -116,7 +152,17 @@ impl<'a> Controller<'a> {
             let mut newest: Option<(StateSample, Instant)> = None;
             while let Some(sample) = self.ports.state.receive()? {
                 let received = Instant::now();
-                match screen(&sample, &mut self.tracker, &self.model) {
+                let mut verdict = screen(&sample, &mut self.tracker, &self.model);
+                if matches!(
+                    verdict,
+                    Err(Rejection::OutOfOrder { .. } | Rejection::Repeated(_))
+                ) && self.check_peers(true)
+                {
+                    // A restarted plant: its samples count from 0 again.
+                    newest = None;
+                    verdict = screen(&sample, &mut self.tracker, &self.model);
+                }
+                match verdict {
                     Ok(()) => {
                         if newest.replace((sample, received)).is_some() {
                             self.counters.skipped += 1;
@@ -128,6 +174,7 @@ impl<'a> Controller<'a> {
             if let Some((sample, received)) = newest {
                 self.decide(&sample, received)?;
             }
+            self.check_peers(false);
             let _ = self.ports.state.wait(IDLE_WAIT);
             if self.node.wait(Duration::ZERO).is_err() {
                 break;

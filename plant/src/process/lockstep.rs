@@ -65,7 +65,9 @@ fn wait_for_answer(
         if plant.terminated() {
             return Ok(None);
         }
-        if !received_any {
+        // A restarted controller gets the current sample at once; a
+        // silent one every RECONNECT_INTERVAL.
+        if plant.check_peers() || !received_any {
             // A controller may have connected since: deliver the history
             // (the current sample) and wake it.
             plant.ports().state.update_connections()?;

@@ -15,6 +15,7 @@ use crate::command_check::check_command;
 use crate::simulator::{IntervalRecord, Simulator};
 use crate::stats::{LatencyLog, Outcome, PlantStats};
 use crate::watchdog::Held;
+use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
     state_flags, Command, Event, EventCode, EventLevel, EventSource, GroundTruth, ServiceNames,
@@ -76,6 +77,7 @@ pub struct Plant<'a> {
     /// Flags describing the control held over the previous interval.
     previous_interval_flags: u32,
     left_x: bool,
+    liveness: Liveness,
 }
 
 /// How a sample was answered.
@@ -95,6 +97,7 @@ impl<'a> Plant<'a> {
         sim: Simulator,
         settings: PlantSettings,
         lockstep: bool,
+        liveness: Liveness,
     ) -> Self {
         let x = *sim.state();
         Self {
@@ -126,7 +129,34 @@ impl<'a> Plant<'a> {
             started: std::time::Instant::now(),
             previous_interval_flags: 0,
             left_x: false,
+            liveness,
         }
+    }
+
+    /// Checks the run's peers if a check is due (see
+    /// [`shared::contract::liveness`]): reports each change as an event and
+    /// removes a dead peer's stale resources. Returns `true` if a
+    /// controller appeared (a restarted controller: lockstep re-sends the
+    /// current sample at once). A failed check is reported once per
+    /// interval and otherwise ignored: the watchdog still protects the plant.
+    pub fn check_peers(&mut self) -> bool {
+        let now = std::time::Instant::now();
+        if !self.liveness.due(now) {
+            return false;
+        }
+        let (time_s, sequence) = (self.sim.time_s(), self.sim.interval());
+        let mut controller_appeared = false;
+        match self.liveness.check() {
+            Ok(changes) => {
+                for change in changes {
+                    controller_appeared |= !change.is_gone() && change.role() == "controller";
+                    let event = change.event(EventSource::Plant, time_s, sequence);
+                    let _ = self.ports.events.send(event);
+                }
+            }
+            Err(error) => self.event(EventLevel::Warn, EventCode::PeerGone, &error.to_string()),
+        }
+        controller_appeared
     }
 
     /// A termination signal (SIGINT/SIGTERM) was received.

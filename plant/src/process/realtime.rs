@@ -43,6 +43,9 @@ pub fn run(plant: &mut Plant<'_>) -> Result<(), PortIoError> {
             await_answer(plant, k, Duration::from_secs_f64((2.0 * delta).max(0.2)))?;
             return Ok(());
         }
+        // Between publishing and the deadline: at most one node listing
+        // (every 200 ms), while the controller computes.
+        plant.check_peers();
         let deadline = instant_of(k + 1);
         let mut answered = false;
         loop {
@@ -56,13 +59,17 @@ pub fn run(plant: &mut Plant<'_>) -> Result<(), PortIoError> {
             let remaining = deadline - now;
             if remaining > FINE_WAIT {
                 // Sleep on the command events until shortly before the
-                // deadline (the epoll timeout rounds up to whole ms). An
-                // error here is a signal or a broken event service; either
-                // way the termination check below decides.
-                let _ = plant.ports().command.wait_epoll(remaining - FINE_WAIT);
-            } else {
+                // deadline (the epoll timeout rounds up to whole ms). The
+                // WaitSet consumes a termination signal: stop on it. Any
+                // other error (a broken event service) leaves the decision
+                // to the termination check below.
+                let waited = plant.ports().command.wait_epoll(remaining - FINE_WAIT);
+                if matches!(waited, Err(PortIoError::Terminated { .. })) {
+                    return Ok(());
+                }
+            } else if !plant.sleep(remaining) {
                 // The last stretch is a precise (signal-aware) nanosleep.
-                plant.sleep(remaining);
+                return Ok(());
             }
             if plant.terminated() {
                 return Ok(());

@@ -104,8 +104,12 @@ event_codes! {
     WatchdogCleared = 41 => "watchdog_cleared",
     /// Plant (realtime): a sampling instant was missed.
     DeadlineOverrun = 42 => "deadline_overrun",
-    /// A peer process disappeared.
+    /// A peer process of the run died or left (iceoryx2 node liveness; the
+    /// text names the role and pid).
     PeerGone = 50 => "peer_gone",
+    /// A peer process of the run appeared (started or restarted; the text
+    /// names the role and pid).
+    PeerAppeared = 51 => "peer_appeared",
 }
 
 /// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.

@@ -36,6 +36,7 @@
 //! ```
 
 mod event;
+pub mod liveness;
 mod names;
 mod payloads;
 pub mod ports;

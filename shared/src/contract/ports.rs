@@ -16,6 +16,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::waitset::WaitSetRunResult;
 use std::fmt::Debug;
 use std::time::Duration;
 use thiserror::Error;
@@ -106,6 +107,13 @@ pub enum PortIoError {
         /// iceoryx2's reason.
         reason: String,
     },
+    /// A termination signal (SIGINT/SIGTERM) ended the wait; iceoryx2 has
+    /// consumed it, so the caller must stop now rather than check again.
+    #[error("waiting on '{name}' ended by a termination signal")]
+    Terminated {
+        /// The name.
+        name: String,
+    },
     /// Waiting on the event service failed (also on a termination signal).
     #[error("waiting on '{name}' failed: {reason}")]
     Wait {
@@ -132,6 +140,48 @@ pub fn create_node(role: &str) -> Result<IpcNode, PortOpenError> {
             role: role.to_string(),
             reason: reason(e),
         })
+}
+
+/// Creates the node of `role` in run `run_id`, named
+/// `mmpc/<run_id>/<role>` ([`super::liveness::node_name`]) so that the
+/// run's peers can tell its death from silence (see [`super::liveness`]).
+pub fn create_run_node(run_id: &str, role: &str) -> Result<IpcNode, PortOpenError> {
+    create_node(&super::liveness::node_name(run_id, role))
+}
+
+/// Which termination signal a process received.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// SIGINT (Ctrl-C).
+    Interrupt,
+    /// SIGTERM.
+    Terminate,
+}
+
+impl Termination {
+    /// The conventional shell exit code: 128 + the signal number
+    /// (130 for SIGINT, 143 for SIGTERM).
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Self::Interrupt => 130,
+            Self::Terminate => 143,
+        }
+    }
+}
+
+/// The termination signal received since the last check, if any. Like
+/// iceoryx2's own check (which `node.wait` and the WaitSet do), this
+/// *consumes* the signal: call it in one place, the loop that decides to
+/// stop. iceoryx2's node installs the SIGINT/SIGTERM handler.
+pub fn termination_signal(node: &IpcNode) -> Option<Termination> {
+    use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+    // Make sure the handler is installed (the node's first wait does it).
+    let _ = node.signal_handling_mode();
+    match SignalHandler::last_signal() {
+        Some(NonFatalFetchableSignal::Interrupt) => Some(Termination::Interrupt),
+        Some(NonFatalFetchableSignal::Terminate) => Some(Termination::Terminate),
+        _ => None,
+    }
 }
 
 /// A termination signal (SIGINT/SIGTERM) reached this process. iceoryx2's
@@ -199,7 +249,9 @@ fn service_name(name: &str) -> Result<ServiceName, PortOpenError> {
     })
 }
 
-fn open_event(
+/// Opens (or creates) the event service `name` (the twin of a pub-sub
+/// service) with `qos`.
+pub fn open_event(
     node: &IpcNode,
     name: &str,
     qos: &Qos,
@@ -384,7 +436,14 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         drop(guard);
         // Consume the notification so the socket is not readable next time.
         self.listener.try_wait(|_| {}).map_err(|e| wait_error(&e))?;
-        result.map(|_| ())
+        match result? {
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
+                Err(PortIoError::Terminated {
+                    name: self.name.clone(),
+                })
+            }
+            _ => Ok(()),
+        }
     }
 
     /// Publishers currently attached to the service.
