@@ -87,6 +87,7 @@ struct Samples {
     times: Vec<f64>,
     leaves: u64,
     steps: Vec<f64>,
+    lower_bound_steps: u64,
 }
 
 impl Samples {
@@ -95,6 +96,7 @@ impl Samples {
             times: Vec::new(),
             leaves: 0,
             steps: Vec::new(),
+            lower_bound_steps: 0,
         }
     }
 
@@ -104,6 +106,7 @@ impl Samples {
             self.times.push(us);
             self.leaves += r.counts.scenarios;
             self.steps.push(r.counts.steps as f64);
+            self.lower_bound_steps += r.counts.lower_bound_steps;
         } else if let Some(t) = self.times.get_mut(index) {
             *t = t.min(us);
         }
@@ -133,8 +136,8 @@ fn main() {
         model.prediction_steps(),
         model.params().delta
     );
-    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean µs | mean leaves | p50 steps | p99 steps |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean µs | mean leaves | p50 steps | p99 steps | LB steps |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for nc in 1..=3 {
         for strong in [false, true] {
             let settings = if strong {
@@ -197,21 +200,24 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
         times,
         leaves,
         steps,
+        lower_bound_steps,
     } = samples;
     if times.is_empty() || steps.is_empty() {
         return;
     }
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
+    let bound_share = *lower_bound_steps as f64 / steps.iter().sum::<f64>().max(1.0);
     times.sort_by(f64::total_cmp);
     steps.sort_by(f64::total_cmp);
     println!(
-        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {mean:.0} | {:.0} | {:.0} | {:.0} |",
+        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {mean:.0} | {:.0} | {:.0} | {:.0} | {:.0} % |",
         percentile(times, 0.5),
         percentile(times, 0.99),
         times[n - 1],
         *leaves as f64 / n as f64,
         percentile(steps, 0.5),
         percentile(steps, 0.99),
+        100.0 * bound_share,
     );
 }

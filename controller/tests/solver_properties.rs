@@ -592,11 +592,13 @@ fn value_increase_diagnostic() {
             let mut solver = Solver::new(m, settings).unwrap();
             let mut probe = solver.clone();
             let (mut solves, mut increases, mut shifted_too, mut kept) = (0, 0, 0, 0);
+            let mut reference_increases = 0;
             let (mut worst, mut worst_at) = (0.0f64, String::new());
             for x0 in &starts {
                 solver.reset_warm_start();
                 let mut x = *x0;
                 let mut prev: Option<(f64, f64, Vec<shared::model::Lambda<2, 3>>)> = None;
+                let mut prev_reference = f64::INFINITY;
                 for _ in 0..400 {
                     if m.in_target(&x) {
                         break;
@@ -604,6 +606,10 @@ fn value_increase_diagnostic() {
                     let r = solver.solve(&x, None).unwrap().clone();
                     solves += 1;
                     if let Some((before, spent, lambdas)) = &prev {
+                        let tolerance = 1e-9 * prev_reference.abs().max(1.0);
+                        if *rule && r.reference > prev_reference + tolerance {
+                            reference_increases += 1;
+                        }
                         let bound = before - spent;
                         if before.is_finite() && r.value > bound + 1e-9 * before.abs().max(1.0) {
                             increases += 1;
@@ -628,11 +634,12 @@ fn value_increase_diagnostic() {
                     }
                     let out = m.step(&x, &r.control, &zero, delta);
                     prev = Some((r.value, out.running_cost, r.lambdas.clone()));
+                    prev_reference = r.reference;
                     x = out.state;
                 }
             }
             println!(
-                "N_c={nc} {name:32} solves {solves:5} increases {increases:4} (shifted strategy also above: {shifted_too}, kept plan: {kept}) worst relative excess {worst:.2e} {worst_at}"
+                "N_c={nc} {name:32} solves {solves:5} increases {increases:4} (shifted strategy also above: {shifted_too}, kept plan: {kept}; B rose: {reference_increases}) worst relative excess {worst:.2e} {worst_at}"
             );
         }
     }

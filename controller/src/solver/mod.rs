@@ -38,6 +38,7 @@
 
 mod assign;
 mod context;
+mod leaf_cache;
 pub mod lp;
 mod model;
 mod result;

@@ -52,6 +52,11 @@ pub struct SolveCounts {
     pub pruned: u64,
     /// Realisability LPs solved.
     pub lp_solves: u64,
+    /// Of `steps`, those spent on the full-information lower bound.
+    pub lower_bound_steps: u64,
+    /// Leaf evaluations answered by the per-solve leaf cache (not counted
+    /// in `scenarios`).
+    pub leaf_cache_hits: u64,
 }
 
 /// A branch state of the control horizon and the control `Λ` gives there.
@@ -96,6 +101,12 @@ pub struct SolveResult<const N: usize, const M: usize, const P: usize> {
     /// The optimum would have broken the decrease `V ≤ V_prev − ∫L`, so the
     /// previous plan (shifted strategy or `k_aux`) was kept instead.
     pub kept_plan: bool,
+    /// The decrease reference `B` after this solve (docs/solver.md §5): at
+    /// most the previous `B` minus the least `∫L` of the interval since
+    /// (unlike `value`, which the finite scenario set lets rise, §5.1),
+    /// except that it restarts at `optimum` when the previous plan has
+    /// become infeasible from the new state or the rule is off.
+    pub reference: f64,
     /// Work counts.
     pub counts: SolveCounts,
     /// Wall time, microseconds.
@@ -115,6 +126,7 @@ impl<const N: usize, const M: usize, const P: usize> SolveResult<N, M, P> {
             lower_bound: None,
             optimum: f64::INFINITY,
             kept_plan: false,
+            reference: f64::INFINITY,
             worst_disturbance: Vec::with_capacity(np),
             predicted_states: Vec::with_capacity(np + 1),
             branch_nodes: Vec::with_capacity(nodes),

@@ -19,6 +19,7 @@
 //! signals sharing a first block share its simulation.
 
 use super::context::Context;
+use super::leaf_cache::Cached;
 pub(crate) use super::model::Interval;
 use super::model::SolverModel;
 use super::workspace::Workspace;
@@ -153,23 +154,51 @@ pub(crate) fn leaf_value<D, const N: usize, const M: usize, const P: usize>(
 where
     D: SolverModel<N, M, P>,
 {
+    // The local search's signals are not a function of the blocks: only the
+    // block family is cached.
+    let cacheable = ctx.segment_bounds.is_empty();
+    if cacheable {
+        if let Cached::Value(value, levels) = ws.leaf_cache.lookup(x, budget) {
+            ws.counts.leaf_cache_hits += 1;
+            if !value.is_finite() {
+                ws.counts.pruned += 1;
+                return value;
+            }
+            ws.tail_best_blocks = levels;
+            expand_blocks(ctx, ws);
+            return value;
+        }
+    }
     ws.counts.scenarios += 1;
     let mut best = f64::NEG_INFINITY;
-    if !blocks(ctx, ws, 0, *x, 0.0, budget, &mut best) {
+    let complete = blocks(ctx, ws, 0, *x, 0.0, budget, &mut best);
+    if cacheable {
+        let value = if complete { best } else { f64::INFINITY };
+        let levels = ws.tail_best_blocks;
+        ws.leaf_cache.store(x, budget, value, &levels);
+    }
+    if !complete {
         ws.counts.pruned += 1;
         return f64::INFINITY;
     }
-    // Expand the worst block levels into one level per interval.
+    expand_blocks(ctx, ws);
+    if !cacheable && !local_search(ctx, ws, x, budget, &mut best) {
+        ws.counts.pruned += 1;
+        return f64::INFINITY;
+    }
+    best
+}
+
+/// Expands the worst block levels into one level per interval.
+fn expand_blocks<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+) {
     for b in 0..ctx.blocks() {
         let level = ws.tail_best_blocks[b];
         let (from, to) = (ctx.block_bounds[b], ctx.block_bounds[b + 1]);
         ws.leaf_signal[from..to].fill(level);
     }
-    if !ctx.segment_bounds.is_empty() && !local_search(ctx, ws, x, budget, &mut best) {
-        ws.counts.pruned += 1;
-        return f64::INFINITY;
-    }
-    best
 }
 
 /// Depth-first over block levels. Returns `false` on a cut.

@@ -48,6 +48,7 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
 {
     let start = Instant::now();
     ws.counts = SolveCounts::default();
+    ws.leaf_cache.begin_solve();
     ws.deadline = None; // Λ = 0 is always evaluated in full
     ws.deadline_hit = false;
     ws.recording = false;
@@ -101,7 +102,9 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
         }
         // 4. Full-information lower bound.
         if (ctx.nc >= 3 || !exact) && best.is_finite() && !ws.out_of_time() {
+            let steps_before = ws.counts.steps;
             let lb = full_information(ctx, ws, 0, x, 0.0, f64::NEG_INFINITY, best);
+            ws.counts.lower_bound_steps = ws.counts.steps - steps_before;
             lower_bound = if lb.is_nan() {
                 None
             } else {
@@ -135,6 +138,7 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
     record(ctx, ws, result, x, best);
     result.optimum = optimum;
     result.kept_plan = kept_plan;
+    result.reference = ws.reference;
     ws.prev_state = *x;
     ws.prev_control = result.control;
     result.status = status;

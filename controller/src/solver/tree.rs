@@ -193,7 +193,7 @@ where
         return f64::NAN;
     }
     let first = ctx
-        .index_of(&k_lambda(&ctx.design, &shared::model::Lambda::zero(), x))
+        .index_of(&k_lambda(&ctx.design, &ws.best_lambdas[stage], x))
         .unwrap_or(0) as usize;
     let mut best = f64::INFINITY;
     let mut bound = beta;

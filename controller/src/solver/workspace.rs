@@ -78,6 +78,8 @@ pub(crate) struct Workspace<const N: usize, const M: usize, const P: usize> {
     pub root_cache: [(Option<ControlIndex>, Vec<f64>); 2],
     /// The model's scratch for consecutive `k_aux` intervals.
     pub aux_memo: super::model::AuxMemo,
+    /// Leaf values of this solve.
+    pub leaf_cache: super::leaf_cache::LeafCache<N>,
     /// Recording pass: track the worst leaf.
     pub recording: bool,
     pub path: Vec<u8>,
@@ -132,6 +134,7 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
                 (None, vec![0.0; ctx.branch_d.len()]),
             ],
             aux_memo: Default::default(),
+            leaf_cache: super::leaf_cache::LeafCache::new(),
             recording: false,
             path: vec![0; ctx.nc],
             rec_value: f64::NEG_INFINITY,
@@ -159,6 +162,7 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             + self.root_vals.capacity()
             + self.root_cache[0].1.capacity()
             + self.root_cache[1].1.capacity()
+            + self.leaf_cache.capacity()
     }
 
     /// `true` once the deadline has passed (sticky within a solve).
