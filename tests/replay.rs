@@ -2,19 +2,21 @@
 //! three real processes is recorded once, then replayed to a controller the
 //! replay starts itself — with the recorded configuration (no difference,
 //! exit 0) and with `k_aux` instead of the MPC (exactly the samples where
-//! `k_aux` disagrees with the recorded MPC command differ, exit 5) — and
-//! bad inputs exit 2 naming the file or the channel.
+//! `k_aux` disagrees with the recorded MPC command differ, exit 5) — and to
+//! an external controller started by hand; bad inputs exit 2 naming the file
+//! or the channel.
 
 mod ipc_support;
 
-use ipc_support::{run_id, temp_dir, BIN};
+use ipc_support::{run_id, scenario_file, spawn, temp_dir, terminate, wait_exit, BIN};
 use recorder::read::read_run;
 use shared::model::k_aux;
 use shared::scenario::Scenario;
 use shared::unicycle::Unicycle;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::sync::OnceLock;
+use std::time::Duration;
 
 /// One recorded lockstep MPC run (N_c = 2, default start state, reaches Θ
 /// in about 46 samples), shared by the tests of this file.
@@ -187,5 +189,51 @@ fn bad_inputs_exit_2_and_name_the_file_or_the_channel() {
         assert!(stderr.contains(&file.display().to_string()), "{stderr}");
         assert!(stderr.contains(&named), "{stderr}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_external_controller_started_by_hand_is_replayed_against() {
+    let recorded = read_run(recording()).expect("readable");
+    let id = run_id("replay-ext");
+    let dir = temp_dir(&id);
+    let scenario = scenario_file(&dir, recorded.scenario_toml.as_deref().expect("attached"));
+    let mut replay = Command::new(BIN)
+        .arg("replay")
+        .arg(recording())
+        .args([
+            "--controller",
+            "external",
+            "--run-id",
+            &id,
+            "--json",
+            "--quiet",
+        ])
+        .args(["--connect-timeout-s", "20"])
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn replay");
+    // Started after the replay, as a user would; the replay waits for it.
+    let mut controller = spawn(&[
+        "controller",
+        "--run-id",
+        &id,
+        "--scenario",
+        &scenario.display().to_string(),
+    ]);
+    let code = wait_exit(&mut replay, Duration::from_secs(30));
+    terminate(&controller);
+    let _ = wait_exit(&mut controller, Duration::from_secs(10));
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut replay.stdout.take().expect("stdout"), &mut stdout)
+        .expect("read");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).expect("JSON summary");
+    assert_eq!(code, 0, "{summary:#}");
+    assert_eq!(summary["controller"], "external");
+    assert_eq!(summary["run_id"], id.as_str());
+    assert_eq!(summary["commands_compared"], recorded.states.len() as u64);
+    assert_eq!(summary["commands_differing"], 0);
     let _ = std::fs::remove_dir_all(&dir);
 }
