@@ -61,10 +61,7 @@ fn compare_fast_path(model: Unicycle, cold: &[UnicycleState], repeats: usize) {
                 same &= vf.to_bits() == vg.to_bits();
             }
         }
-        for (name, times) in [
-            ("generic (before)", &mut tg),
-            ("unicycle kernel (after)", &mut tf),
-        ] {
+        for (name, times) in [("generic interval", &mut tg), ("unicycle kernel", &mut tf)] {
             let mean = times.iter().sum::<f64>() / times.len() as f64;
             times.sort_by(f64::total_cmp);
             println!(

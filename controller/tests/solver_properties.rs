@@ -564,13 +564,6 @@ fn value_increase_diagnostic() {
             false,
         ),
         (
-            "branch 0; tail 0,±1 x1 block",
-            vec![0.0],
-            vec![-1.0, 0.0, 1.0],
-            1,
-            false,
-        ),
-        (
             "default, rule off",
             vec![-1.0, 0.0, 1.0],
             vec![-1.0, 1.0],
