@@ -65,6 +65,12 @@ pub struct RecordArgs {
     /// most a SIGKILL can lose.
     #[arg(long, default_value_t = WriterSettings::DEFAULT.flush_interval_s)]
     pub flush_interval_s: f64,
+    /// Continue the run in a new segment: if `--output` exists, write the
+    /// first free `<stem>.segN.mcap` next to it (metadata `segment_index`,
+    /// `previous_segment`, `first_segment` link the segments). What a
+    /// restarted recorder uses.
+    #[arg(long)]
+    pub continue_run: bool,
     /// Finish the file this long (seconds) after the plant's final sample,
     /// leaving time for the last commands and events. Default: record until
     /// SIGINT or SIGTERM (what the launcher sends once the run is over);
@@ -140,8 +146,13 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
         }
     };
 
+    let (segment, output) = if args.continue_run {
+        metadata::next_segment(&args.output)
+    } else {
+        (0, args.output.clone())
+    };
     let clock = RecorderClock::new();
-    let writer = match RecordingWriter::create(&args.output, settings) {
+    let writer = match RecordingWriter::create(&output, settings) {
         Ok(writer) => writer,
         Err(error @ RecordingOpenError::Create { .. }) => {
             return bad_input(format_args!("--output: {error}"))
@@ -151,10 +162,10 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let mut recording = Recording::start(writer, scenario.params(), clock)?;
     let started_ns = clock.unix_ns(Instant::now());
     let writer = recording.writer_mut();
-    writer.write_metadata(
-        metadata::RUN_METADATA,
-        metadata::run_metadata(&args.run_id, &scenario, &source, args.flush_interval_s),
-    )?;
+    let mut run_metadata =
+        metadata::run_metadata(&args.run_id, &scenario, &source, args.flush_interval_s);
+    run_metadata.extend(metadata::segment_metadata(&args.output, segment));
+    writer.write_metadata(metadata::RUN_METADATA, run_metadata)?;
     if let Some(text) = &scenario_text {
         writer.attach(
             SCENARIO_ATTACHMENT,
@@ -176,9 +187,9 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let subscriptions = Subscriptions::open(&names)
         .with_context(|| format!("recorder for run '{}'", args.run_id))?;
     let started = format!(
-        "recording run '{}' to {} (flush every {} s)",
+        "recording run '{}' to {} (segment {segment}, flush every {} s)",
         args.run_id,
-        args.output.display(),
+        output.display(),
         args.flush_interval_s
     );
     recording.log(LogLevel::Info, &started)?;
@@ -207,7 +218,7 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     recording.log(LogLevel::Info, &stop_text)?;
     let counts = *recording.service_counts();
     let writes = recording.finish()?;
-    let mut summary = format!("recorder: wrote {}", args.output.display());
+    let mut summary = format!("recorder: wrote {}", output.display());
     for service in Service::ALL {
         let c = counts[service as usize];
         summary.push_str(&format!(

@@ -9,6 +9,7 @@
 
 use shared::scenario::Scenario;
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 /// The project version (`CARGO_PKG_VERSION` of the workspace).
 pub const PROJECT_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -80,9 +81,79 @@ pub fn run_metadata(
     entries
 }
 
+/// The file of segment `index` of a recording whose first segment is
+/// `base`: `base` itself for 0, else `<stem>.seg<index>.<ext>` next to it
+/// (`run-x.mcap`, `run-x.seg1.mcap`, `run-x.seg2.mcap`, …).
+pub fn segment_path(base: &Path, index: u32) -> PathBuf {
+    if index == 0 {
+        return base.to_path_buf();
+    }
+    let stem = base
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let name = match base.extension() {
+        Some(ext) => format!("{stem}.seg{index}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.seg{index}"),
+    };
+    base.with_file_name(name)
+}
+
+/// The first segment of `base` whose file does not exist yet: a restarted
+/// recorder continues the run there. Returns its index and path.
+pub fn next_segment(base: &Path) -> (u32, PathBuf) {
+    let mut index = 0;
+    while segment_path(base, index).exists() {
+        index += 1;
+    }
+    (index, segment_path(base, index))
+}
+
+/// The metadata entries that link segment `index` of `base` to the run:
+/// `segment_index`, `first_segment` and `previous_segment` (file names;
+/// empty for the first segment).
+pub fn segment_metadata(base: &Path, index: u32) -> BTreeMap<String, String> {
+    let name = |p: PathBuf| {
+        p.file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    };
+    let mut entries = BTreeMap::new();
+    entries.insert("segment_index".to_string(), index.to_string());
+    entries.insert("first_segment".to_string(), name(segment_path(base, 0)));
+    let previous = match index {
+        0 => String::new(),
+        i => name(segment_path(base, i - 1)),
+    };
+    entries.insert("previous_segment".to_string(), previous);
+    entries
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn segments_are_numbered_next_to_the_first_and_linked_backwards() {
+        let base = Path::new("/runs/r1/r1.mcap");
+        assert_eq!(segment_path(base, 0), base);
+        assert_eq!(segment_path(base, 2), Path::new("/runs/r1/r1.seg2.mcap"));
+        let entries = segment_metadata(base, 2);
+        assert_eq!(entries["segment_index"], "2");
+        assert_eq!(entries["previous_segment"], "r1.seg1.mcap");
+        assert_eq!(entries["first_segment"], "r1.mcap");
+        assert_eq!(segment_metadata(base, 0)["previous_segment"], "");
+    }
+
+    #[test]
+    fn the_next_segment_is_the_first_free_file() {
+        let dir = std::env::temp_dir().join(format!("mmpc-seg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = dir.join("r.mcap");
+        let _ = std::fs::remove_file(&base);
+        assert_eq!(next_segment(&base).0, 0);
+        std::fs::write(&base, b"x").unwrap();
+        assert_eq!(next_segment(&base), (1, dir.join("r.seg1.mcap")));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn metadata_names_the_run_and_the_build() {
