@@ -33,7 +33,7 @@ use controller::policy::{AdversaryKind, PolicyKind};
 use drive::DriveSettings;
 use plant::process::PlantPorts;
 use report::{ReplaySummary, Setup};
-use shared::contract::ports::create_node;
+use shared::contract::ports::create_run_node;
 use shared::contract::ServiceNames;
 use std::ffi::OsString;
 use std::io::Write;
@@ -167,7 +167,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&scenario_path, scenario.to_toml_string())
         .with_context(|| format!("writing {}", scenario_path.display()))?;
 
-    let node = create_node("replay")?;
+    // Named as the run's plant, so the controller's liveness watch sees
+    // the replay as its plant (and notices if it dies).
+    let node = create_run_node(&run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names).context("opening the replay's services")?;
     let controller_args: Vec<String> = vec![
         "controller".into(),
