@@ -418,3 +418,73 @@ fn random_sigkills_keep_the_robot_safe_and_lose_no_recorded_sample() {
     );
     assert!(failures.is_empty(), "failed trials: {failures:?}");
 }
+
+/// SIGINT or SIGTERM to the launcher: every process stops, the plant's
+/// last command is a stop, the MCAP is complete, and the exit code says
+/// which signal it was (130 / 143).
+#[test]
+fn a_signal_to_the_launcher_stops_everything_cleanly_with_the_signal_exit_code() {
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let id = run_id(&format!("sig{signal}"));
+        let dir = temp_dir(&id);
+        let mut launcher = spawn(&[
+            "run",
+            "--mode",
+            "realtime",
+            "--x0",
+            "0.7,0.5,2.5",
+            "--t-max",
+            "20",
+            "--run-id",
+            &id,
+            "--output-dir",
+            dir.to_str().unwrap(),
+            "--json",
+        ]);
+        let names = ServiceNames::new(&id).unwrap();
+        let node = create_node("signal-witness").unwrap();
+        let state = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
+        // Signal once the run is under way (a few samples in).
+        let mut seen = 0;
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while seen < 10 && Instant::now() < deadline {
+            let _ = state.wait(Duration::from_millis(20));
+            while state.receive().unwrap().is_some() {
+                seen += 1;
+            }
+        }
+        assert!(seen >= 10, "the run did not start");
+        std::process::Command::new("kill")
+            .args([&format!("-{signal}"), &launcher.id().to_string()])
+            .status()
+            .unwrap();
+        assert_eq!(wait_exit(&mut launcher, Duration::from_secs(30)), code);
+        let mut out = String::new();
+        std::io::Read::read_to_string(launcher.stdout.as_mut().unwrap(), &mut out).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        // recorder and controller exit 0, the plant 3 (stopped before Θ):
+        // none had to be killed.
+        assert_eq!(
+            summary["exit_codes"],
+            serde_json::json!([0, 0, 3]),
+            "{signal}"
+        );
+        let stats = &summary["plant_stats"];
+        assert!(
+            stats["stop_commands"].as_u64().unwrap() >= 1,
+            "{signal}: {stats}"
+        );
+        let mcap = dir.join(&id).join(format!("{id}.mcap"));
+        let verify = std::process::Command::new(ipc_support::BIN)
+            .args(["recorder", "verify"])
+            .arg(&mcap)
+            .output()
+            .unwrap();
+        assert!(
+            verify.status.success(),
+            "{signal}: {}",
+            String::from_utf8_lossy(&verify.stdout)
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
