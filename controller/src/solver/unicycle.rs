@@ -24,10 +24,10 @@
 //!   `ε1`-disk, a degenerate cone) takes the exact cone, cached by position:
 //!   a rotation step leaves the position unchanged, so a whole rotation
 //!   phase computes the cone once.
-//! * **The step** repeats the arithmetic of
-//!   [`Unicycle::closed_form_step`] expression for expression (Rust does not
-//!   contract or reorder floating-point operations), with `sin_cos θ`
-//!   cached: it is constant while driving straight.
+//! * **The step** is [`Unicycle::closed_form_step`]'s arithmetic: the same
+//!   `straight_interval` and `wrapped_square_integral` of `shared` (Rust
+//!   does not contract or reorder floating-point operations), with
+//!   `sin_cos θ` cached: it is constant while driving straight.
 //!
 //! `Formulas::Literal` takes the generic path. The test below compares the
 //! kernel with the generic path on whole tail rollouts, bit for bit.
@@ -36,7 +36,8 @@ use super::model::{generic_aux_interval, AuxMemo, Interval, SolverModel};
 use shared::model::{Disturbance, State};
 use shared::unicycle::geometry::{HeadingCone, CONE_EDGE_TOLERANCE_RAD};
 use shared::unicycle::{
-    wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM,
+    straight_interval, wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM,
+    STATE_DIM,
 };
 use std::f64::consts::{PI, TAU};
 
@@ -176,14 +177,8 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
         let radius = params.radius;
         // Unicycle::closed_form_step, expression for expression.
         if u[0] == u[1] {
-            let (sin, cos) = trig(memo, theta);
             let speed = gain * (u[0] + u[1]);
-            let (ex, ey) = (px + speed * dt * cos, py + speed * dt * sin);
-            let along = px * cos + py * sin;
-            let cost = (px * px + py * py) * dt
-                + along * speed * dt * dt
-                + speed * speed * dt * dt * dt / 3.0
-                + theta * theta * dt;
+            let (ex, ey, cost) = straight_interval(px, py, theta, trig(memo, theta), speed, dt);
             if radius_at_most(px, py, radius) && radius_at_most(ex, ey, radius) {
                 Interval::Next(State::<STATE_DIM>::from([ex, ey, theta]), cost)
             } else {

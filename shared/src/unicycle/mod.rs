@@ -92,13 +92,7 @@ impl Unicycle {
         let gain = 1.0 + d;
         if u[0] == u[1] {
             let speed = gain * (u[0] + u[1]);
-            let (sin, cos) = theta.sin_cos();
-            let (ex, ey) = (px + speed * dt * cos, py + speed * dt * sin);
-            let along = px * cos + py * sin;
-            let cost = (px * px + py * py) * dt
-                + along * speed * dt * dt
-                + speed * speed * dt * dt * dt / 3.0
-                + theta * theta * dt;
+            let (ex, ey, cost) = straight_interval(px, py, theta, theta.sin_cos(), speed, dt);
             let stayed = geometry::in_state_constraint(&self.params, px, py)
                 && geometry::in_state_constraint(&self.params, ex, ey);
             Some(StepOutcome {
@@ -118,6 +112,30 @@ impl Unicycle {
             None
         }
     }
+}
+
+/// Straight motion for `dt` at signed speed `speed` from `(px, py)` with
+/// wrapped heading `theta`, given `(sin θ, cos θ)`: the end point and `∫ L`.
+///
+/// Public so that a solver's specialised step (which caches `sin_cos`
+/// while `θ` is constant) computes exactly the bits of
+/// [`Unicycle::closed_form_step`].
+#[inline]
+pub fn straight_interval(
+    px: f64,
+    py: f64,
+    theta: f64,
+    (sin, cos): (f64, f64),
+    speed: f64,
+    dt: f64,
+) -> (f64, f64, f64) {
+    let (ex, ey) = (px + speed * dt * cos, py + speed * dt * sin);
+    let along = px * cos + py * sin;
+    let cost = (px * px + py * py) * dt
+        + along * speed * dt * dt
+        + speed * speed * dt * dt * dt / 3.0
+        + theta * theta * dt;
+    (ex, ey, cost)
 }
 
 /// `∫₀^dt wrap(θ₀ + ω t)² dt` for `θ₀ ∈ [−π, π)`, splitting at each wrap.
