@@ -83,6 +83,7 @@ pub struct Scenario {
     /// recording. Empty means "let the launcher generate one".
     pub run_id: String,
     /// Initial state `[x m, y m, θ rad]`, world frame; `‖(x, y)‖ ≤ R`.
+    #[serde(deserialize_with = "three_numbers")]
     pub x0: [f64; 3],
     /// Feedback policy.
     pub policy: ScenarioPolicy,
@@ -106,6 +107,18 @@ pub struct Scenario {
     pub watchdog_timeout: Option<f64>,
     /// Simulator or external plant.
     pub plant: PlantSource,
+}
+
+/// `x0` as exactly three numbers: serde's `[f64; 3]` would silently drop a
+/// fourth element of a TOML array.
+fn three_numbers<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<[f64; 3], D::Error> {
+    let values = Vec::<f64>::deserialize(deserializer)?;
+    <[f64; 3]>::try_from(values.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "x0 = {values:?}: expected 3 numbers [x, y, theta], got {}",
+            values.len()
+        ))
+    })
 }
 
 impl Default for Scenario {
@@ -199,10 +212,18 @@ impl Scenario {
     pub fn parse_unvalidated(text: &str, origin: &str) -> Result<Self, ScenarioLoadError> {
         toml::from_str(text).map_err(|error| ScenarioLoadError::Parse {
             origin: origin.to_string(),
+            // The parser's message names the value but not always the key
+            // (a wrong type), so the offending line is quoted too.
             message: error.message().to_string()
                 + &error
                     .span()
-                    .map(|span| format!(" (at byte {})", span.start))
+                    .map(|span| {
+                        let at = span.start.min(text.len());
+                        let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+                        let end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+                        let line = text[..at].matches('\n').count() + 1;
+                        format!(" (line {line}: '{}')", text[start..end].trim())
+                    })
                     .unwrap_or_default(),
         })
     }

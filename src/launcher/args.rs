@@ -44,7 +44,7 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub policy: Option<PolicyKind>,
     /// Control horizon `N_c` in intervals (MPC only; default 2).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub nc: Option<usize>,
     /// The MPC's adversary.
     #[arg(long, value_enum)]
@@ -56,16 +56,16 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub mode: Option<ModeFlag>,
     /// Stop after this many seconds of plant time if Θ is not reached (default 20).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub t_max: Option<f64>,
     /// Which version of the paper's formulas (corrected, literal).
     #[arg(long)]
     pub formulas: Option<String>,
     /// Inter-sampling time δ in seconds (default: the bound of Section VI-E).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub delta: Option<f64>,
     /// Plant watchdog timeout in seconds (realtime; default 2δ).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub watchdog_timeout: Option<f64>,
     /// Scenario file (TOML); flags override its values.
     #[arg(long)]

@@ -2,6 +2,8 @@
 //! directories, spawning the real binary, and a bounded wait for samples.
 #![allow(dead_code)]
 
+pub mod fuzz;
+
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
 use shared::contract::{Command, StateSample, COMMAND_QOS, STATE_QOS};
 use std::path::PathBuf;

@@ -6,11 +6,34 @@
 //! it), then the sequence number (a repeated or out-of-order sample is
 //! rejected whatever it holds, and does not move the tracker), then the
 //! values. A sample with a new sequence number moves the tracker even if
-//! its values are bad, so the next good sample is accepted.
+//! its values are bad, so a later copy of it is still reported as
+//! `sample_repeated` and the next good sample is accepted.
+//!
+//! Policy decisions (also in `docs/bad-input.md`), and why:
+//!
+//! * **Jumps forward are accepted.** A realtime controller may miss samples
+//!   (it decides for the newest one queued), so only "not greater than the
+//!   last" is an error. A sequence number that *wraps* (a plant restarting
+//!   at 0, or a counter overflow) is therefore out of order until the
+//!   tracker is [`SequenceTracker::reset`] — stopping is the safe reading of
+//!   a sample stream that goes backwards.
+//! * **`u64::MAX` is reserved.** Events use it for "no sample", and a
+//!   tracker at `u64::MAX` could never accept another sample, so a single
+//!   corrupted number would stop the controller for good. Such a sample is
+//!   rejected as `sample_out_of_order` and does not move the tracker.
+//! * **`time_s` must be finite.** It is echoed into diagnostics and events
+//!   and is the plant clock the recorder orders by; NaN/±∞ is
+//!   `sample_not_finite` like a state component.
+//! * **Subnormal numbers are accepted.** They are finite, exact and below
+//!   any physical resolution of the state; the model handles them like
+//!   zero, so rejecting them would only stop a robot standing at the origin.
+//! * **Unknown flag bits are ignored** (a later plant may add flags without
+//!   a layout change); only `FINAL` changes how a sample is answered, and a
+//!   `FINAL` without `IN_TARGET`/`LEFT_X` is read as the time limit.
 
 use shared::contract::{state_flags, EventCode, StateSample};
 use shared::model::Model;
-use shared::unicycle::Unicycle;
+use shared::unicycle::{Unicycle, STATE_DIM};
 
 /// Why a sample was not decided.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +49,10 @@ pub enum Rejection {
         /// The last accepted.
         last: u64,
     },
+    /// The sequence number is `u64::MAX`, reserved for "no sample".
+    ReservedSequence,
+    /// `time_s` is NaN or infinite.
+    TimeNotFinite(f64),
     /// A component is NaN or infinite.
     NotFinite {
         /// Which component.
@@ -47,8 +74,8 @@ impl Rejection {
         match self {
             Self::WrongDimension(_) => EventCode::SampleWrongDimension,
             Self::Repeated(_) => EventCode::SampleRepeated,
-            Self::OutOfOrder { .. } => EventCode::SampleOutOfOrder,
-            Self::NotFinite { .. } => EventCode::SampleNotFinite,
+            Self::OutOfOrder { .. } | Self::ReservedSequence => EventCode::SampleOutOfOrder,
+            Self::TimeNotFinite(_) | Self::NotFinite { .. } => EventCode::SampleNotFinite,
             Self::OutsideX => EventCode::SampleOutsideX,
             Self::Final(flags) if flags & state_flags::IN_TARGET != 0 => EventCode::TargetReached,
             Self::Final(flags) if flags & state_flags::LEFT_X != 0 => {
@@ -69,11 +96,17 @@ impl std::fmt::Display for Rejection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let name = self.code().name();
         match self {
-            Self::WrongDimension(dim) => write!(f, "{name}: state_dim = {dim}, expected 3"),
+            Self::WrongDimension(dim) => {
+                write!(f, "{name}: state_dim = {dim}, expected {STATE_DIM}")
+            }
             Self::Repeated(seq) => write!(f, "{name}: sequence {seq} already seen"),
             Self::OutOfOrder { sequence, last } => {
                 write!(f, "{name}: sequence {sequence} after {last}")
             }
+            Self::ReservedSequence => {
+                write!(f, "{name}: sequence {} is reserved", u64::MAX)
+            }
+            Self::TimeNotFinite(value) => write!(f, "{name}: time_s = {value}"),
             Self::NotFinite { index, value } => write!(f, "{name}: state[{index}] = {value}"),
             Self::OutsideX => write!(f, "{name}: the state is outside X"),
             Self::Final(flags) => write!(f, "{name}: final sample (flags {flags:#x})"),
@@ -93,6 +126,13 @@ impl SequenceTracker {
     pub fn last(&self) -> Option<u64> {
         self.last
     }
+
+    /// Forgets the last sequence number, so that the next sample is
+    /// accepted whatever its number (for a new plant instance, which starts
+    /// again at 0).
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
 }
 
 /// Checks a sample; `Ok` means the policy may decide on it.
@@ -101,8 +141,11 @@ pub fn screen(
     tracker: &mut SequenceTracker,
     model: &Unicycle,
 ) -> Result<(), Rejection> {
-    if sample.state_dim != 3 {
+    if sample.state_dim as usize != STATE_DIM {
         return Err(Rejection::WrongDimension(sample.state_dim));
+    }
+    if sample.sequence == u64::MAX {
+        return Err(Rejection::ReservedSequence);
     }
     match tracker.last {
         Some(last) if sample.sequence == last => return Err(Rejection::Repeated(last)),
@@ -113,6 +156,9 @@ pub fn screen(
             })
         }
         _ => tracker.last = Some(sample.sequence),
+    }
+    if !sample.time_s.is_finite() {
+        return Err(Rejection::TimeNotFinite(sample.time_s));
     }
     if let Some((index, &value)) = sample
         .state()
@@ -145,60 +191,146 @@ mod tests {
         StateSample::new(sequence, 0.0, &state, 0).unwrap()
     }
 
-    #[test]
-    fn accepts_increasing_good_samples() {
+    const GOOD: [f64; 3] = [0.5, 0.0, 0.0];
+
+    /// Screens `s` after a tracker that has accepted sample 5.
+    fn after_five(s: &StateSample) -> (Result<(), Rejection>, Option<u64>) {
         let mut t = SequenceTracker::default();
-        assert_eq!(
-            screen(&sample(0, [0.5, 0.0, 0.0]), &mut t, &model()),
-            Ok(())
-        );
-        assert_eq!(
-            screen(&sample(2, [0.5, 0.0, 0.0]), &mut t, &model()),
-            Ok(())
-        );
-        assert_eq!(t.last(), Some(2));
+        screen(&sample(5, GOOD), &mut t, &model()).unwrap();
+        (screen(s, &mut t, &model()), t.last())
     }
 
     #[test]
-    fn each_bad_sample_gets_its_named_code() {
-        let m = model();
+    fn accepts_increasing_good_samples_and_jumps_forward() {
         let mut t = SequenceTracker::default();
-        screen(&sample(5, [0.5, 0.0, 0.0]), &mut t, &m).unwrap();
+        for k in [0, 1, 2, 1000, 1 << 40] {
+            assert_eq!(screen(&sample(k, GOOD), &mut t, &model()), Ok(()), "{k}");
+        }
+        assert_eq!(t.last(), Some(1 << 40));
+    }
+
+    /// One case per check: each breaks exactly that rule, so removing the
+    /// check turns its case into `Ok` (or another code) and fails here.
+    #[test]
+    fn each_bad_sample_gets_its_named_code() {
+        let mut wrong_dim = sample(6, GOOD);
+        wrong_dim.state_dim = 9;
+        let mut zero_dim = sample(6, GOOD);
+        zero_dim.state_dim = 0;
+        let mut nan_time = sample(6, GOOD);
+        nan_time.time_s = f64::NAN;
+        let mut inf_time = sample(6, GOOD);
+        inf_time.time_s = f64::NEG_INFINITY;
         let cases = [
-            (sample(5, [0.5, 0.0, 0.0]), EventCode::SampleRepeated),
-            (sample(4, [0.5, 0.0, 0.0]), EventCode::SampleOutOfOrder),
+            (sample(5, GOOD), EventCode::SampleRepeated),
+            (sample(4, GOOD), EventCode::SampleOutOfOrder),
+            (sample(0, GOOD), EventCode::SampleOutOfOrder),
+            (sample(u64::MAX, GOOD), EventCode::SampleOutOfOrder),
+            (wrong_dim, EventCode::SampleWrongDimension),
+            (zero_dim, EventCode::SampleWrongDimension),
+            (nan_time, EventCode::SampleNotFinite),
+            (inf_time, EventCode::SampleNotFinite),
             (sample(6, [f64::NAN, 0.0, 0.0]), EventCode::SampleNotFinite),
             (
-                sample(7, [0.0, f64::INFINITY, 0.0]),
+                sample(6, [0.0, f64::INFINITY, 0.0]),
                 EventCode::SampleNotFinite,
             ),
-            (sample(8, [3.0, 0.0, 0.0]), EventCode::SampleOutsideX),
-            (sample(9, [1e308, 1e308, 0.0]), EventCode::SampleOutsideX),
+            (
+                sample(6, [0.0, 0.0, -f64::INFINITY]),
+                EventCode::SampleNotFinite,
+            ),
+            (sample(6, [1.0001, 0.0, 0.0]), EventCode::SampleOutsideX),
+            (sample(6, [0.0, -3.0, 0.0]), EventCode::SampleOutsideX),
+            (sample(6, [1e308, 1e308, 0.0]), EventCode::SampleOutsideX),
+            (sample(6, [f64::MAX, 0.0, 0.0]), EventCode::SampleOutsideX),
         ];
         for (s, code) in cases {
-            assert_eq!(screen(&s, &mut t, &m).unwrap_err().code(), code, "{s:?}");
+            let (result, _) = after_five(&s);
+            assert_eq!(result.unwrap_err().code(), code, "{s:?}");
         }
-        let mut wrong_dim = sample(10, [0.0; 3]);
-        wrong_dim.state_dim = 9;
+    }
+
+    #[test]
+    fn rejections_move_the_tracker_only_for_a_new_valid_number() {
+        let nan = sample(6, [f64::NAN, 0.0, 0.0]);
+        assert_eq!(after_five(&nan).1, Some(6), "a new number moves it");
+        assert_eq!(after_five(&sample(4, GOOD)).1, Some(5));
+        assert_eq!(after_five(&sample(u64::MAX, GOOD)).1, Some(5));
+        let mut wrong_dim = sample(9, GOOD);
+        wrong_dim.state_dim = 2;
+        assert_eq!(after_five(&wrong_dim).1, Some(5));
+        // So a copy of a rejected sample is reported as repeated...
+        let mut t = SequenceTracker::default();
+        let m = model();
+        assert!(screen(&nan, &mut t, &m).is_err());
         assert_eq!(
-            screen(&wrong_dim, &mut t, &m).unwrap_err().code(),
-            EventCode::SampleWrongDimension
+            screen(&sample(6, GOOD), &mut t, &m).unwrap_err().code(),
+            EventCode::SampleRepeated
         );
-        // A bad value with a new number still moves the tracker on.
-        assert_eq!(t.last(), Some(9));
+        // ...and the next good one is accepted.
+        assert_eq!(screen(&sample(7, GOOD), &mut t, &m), Ok(()));
+    }
+
+    #[test]
+    fn a_wrapped_sequence_is_out_of_order_until_reset() {
+        let m = model();
+        let mut t = SequenceTracker::default();
+        screen(&sample(u64::MAX - 1, GOOD), &mut t, &m).unwrap();
         assert_eq!(
-            screen(&sample(11, [f64::MIN_POSITIVE / 2.0, 0.0, 0.0]), &mut t, &m),
-            Ok(())
+            screen(&sample(0, GOOD), &mut t, &m).unwrap_err().code(),
+            EventCode::SampleOutOfOrder
         );
+        t.reset();
+        assert_eq!(screen(&sample(0, GOOD), &mut t, &m), Ok(()));
+    }
+
+    #[test]
+    fn subnormals_huge_angles_and_unknown_flags_are_accepted() {
+        let tiny = f64::MIN_POSITIVE / 4.0;
+        assert!(tiny > 0.0 && !tiny.is_normal());
+        let mut unknown_flags = sample(6, GOOD);
+        unknown_flags.flags = !(state_flags::FINAL);
+        let mut subnormal_time = sample(6, GOOD);
+        subnormal_time.time_s = tiny;
+        for s in [
+            sample(6, [tiny, -tiny, tiny]),
+            sample(6, [0.5, 0.0, 1e300]),
+            sample(6, [-0.0, -0.0, -0.0]),
+            unknown_flags,
+            subnormal_time,
+        ] {
+            assert_eq!(after_five(&s).0, Ok(()), "{s:?}");
+        }
     }
 
     #[test]
     fn final_samples_end_the_run_without_counting_as_errors() {
-        let mut t = SequenceTracker::default();
-        let mut s = sample(0, [0.0, 0.0, 0.0]);
-        s.flags = state_flags::FINAL | state_flags::IN_TARGET;
-        let rejection = screen(&s, &mut t, &model()).unwrap_err();
-        assert!(rejection.is_final());
-        assert_eq!(rejection.code(), EventCode::TargetReached);
+        for (flags, code) in [
+            (state_flags::IN_TARGET, EventCode::TargetReached),
+            (state_flags::LEFT_X, EventCode::LeftStateConstraint),
+            (state_flags::TIME_LIMIT, EventCode::TimeLimit),
+            (0, EventCode::TimeLimit),
+        ] {
+            let mut s = sample(6, [0.0, 0.0, 0.0]);
+            s.flags = state_flags::FINAL | flags;
+            let rejection = after_five(&s).0.unwrap_err();
+            assert!(rejection.is_final());
+            assert_eq!(rejection.code(), code);
+        }
+    }
+
+    #[test]
+    fn every_rejection_text_names_its_code() {
+        for r in [
+            Rejection::WrongDimension(7),
+            Rejection::ReservedSequence,
+            Rejection::TimeNotFinite(f64::NAN),
+            Rejection::OutOfOrder {
+                sequence: 1,
+                last: 2,
+            },
+        ] {
+            assert!(r.to_string().starts_with(r.code().name()), "{r}");
+        }
     }
 }
