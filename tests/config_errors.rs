@@ -1,0 +1,206 @@
+//! Malformed scenario files and flag values, through the real binary: every
+//! error names the key or flag and the value, exits 2 and starts nothing.
+//! (`tests/sim_cli.rs` covers the `sim` flags; this file covers the scenario
+//! TOML of `run`, `plant` and `controller`, and the flags of `run`.)
+//!
+//! Every case that is not a parse error would be a valid run with the base
+//! flags (lockstep, k_aux, 0.3 s), so a check that went missing shows up
+//! as a run that exits 0 or 3 instead of 2.
+
+mod ipc_support;
+
+use ipc_support::*;
+use std::process::{Command, Output};
+
+fn minmax(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("start minmax-mpc")
+}
+
+/// Asserts exit 2, every needle in stderr and nothing on stdout.
+fn assert_bad_input(what: &str, out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{what}: '{}' lacks '{needle}'",
+            stderr.trim()
+        );
+    }
+    assert!(out.stdout.is_empty(), "{what} wrote to stdout");
+}
+
+/// (TOML text, what the error must contain: the key and the value).
+const BAD_SCENARIOS: &[(&str, &[&str])] = &[
+    // Unknown keys.
+    ("speed = 1.0", &["speed"]),
+    ("t_mx = 3.0", &["t_mx"]),
+    ("[solver]\nnc = 2", &["solver"]),
+    // Wrong types.
+    ("t_max = \"fast\"", &["t_max", "fast"]),
+    ("nc = 1.5", &["nc", "1.5"]),
+    ("nc = -1", &["nc", "-1"]),
+    ("x0 = \"0,0,0\"", &["x0", "0,0,0"]),
+    ("x0 = [0.1, 0.2]", &["x0"]),
+    ("x0 = [0.1, 0.2, 0.3, 0.4]", &["x0"]),
+    ("mode = \"fast\"", &["mode", "fast"]),
+    ("policy = \"pid\"", &["policy", "pid"]),
+    ("adversary = \"weak\"", &["adversary", "weak"]),
+    ("plant = \"robot\"", &["plant", "robot"]),
+    ("formulas = \"printed\"", &["formulas", "printed"]),
+    ("run_id = 7", &["run_id", "7"]),
+    ("delta = \"small\"", &["delta", "small"]),
+    // Not TOML at all.
+    ("x0 = [", &["x0"]),
+    // Out of range, for every validated key.
+    ("x0 = [2.0, 0.0, 0.0]", &["x0", "2.0", "outside X"]),
+    ("x0 = [0.8, 0.8, 0.0]", &["x0", "0.8"]),
+    ("x0 = [0.0, 0.0, nan]", &["x0", "NaN"]),
+    ("x0 = [inf, 0.0, 0.0]", &["x0", "inf"]),
+    ("x0 = [0.0, -inf, 0.0]", &["x0", "inf"]),
+    ("nc = 0", &["nc", "0"]),
+    ("nc = 99", &["nc", "99"]),
+    ("t_max = 0.0", &["t_max", "0"]),
+    ("t_max = -1.0", &["t_max", "-1"]),
+    ("t_max = nan", &["t_max", "NaN"]),
+    ("t_max = inf", &["t_max", "inf"]),
+    ("delta = -1.0", &["delta", "-1"]),
+    ("delta = 0.0", &["delta", "0"]),
+    ("delta = 1.0", &["delta", "1"]),
+    ("delta = nan", &["delta", "NaN"]),
+    ("watchdog_timeout = 0.0", &["watchdog_timeout", "0"]),
+    ("watchdog_timeout = -0.5", &["watchdog_timeout", "-0.5"]),
+    ("watchdog_timeout = nan", &["watchdog_timeout", "NaN"]),
+    ("watchdog_timeout = inf", &["watchdog_timeout", "inf"]),
+    ("disturbance = \"const:5\"", &["disturbance", "const:5"]),
+    ("disturbance = \"const:nan\"", &["disturbance", "const:nan"]),
+    (
+        "disturbance = \"random:abc\"",
+        &["disturbance", "random:abc"],
+    ),
+    ("disturbance = \"wind\"", &["disturbance", "wind"]),
+    ("run_id = \"a/b\"", &["run_id", "a/b"]),
+    ("run_id = \"a b\"", &["run_id", "a b"]),
+];
+
+/// Flags that make an accidentally valid `run` short and deterministic.
+const BASE: &[&str] = &["--mode", "lockstep", "--policy", "kaux", "--t-max", "0.3"];
+
+#[test]
+fn run_rejects_each_bad_scenario_file_naming_key_and_value() {
+    let id = run_id("cfg-run");
+    let dir = temp_dir(&id);
+    let output_dir = dir.join("runs");
+    for (i, (toml, needles)) in BAD_SCENARIOS.iter().enumerate() {
+        let path = dir.join(format!("bad-{i}.toml"));
+        std::fs::write(&path, toml).unwrap();
+        let mut args = vec!["run", "--config", path.to_str().unwrap()];
+        // A flag overrides the file: leave out the ones the file sets.
+        for pair in BASE.chunks(2) {
+            if !toml.starts_with(&pair[0][2..].replace('-', "_")) {
+                args.extend_from_slice(pair);
+            }
+        }
+        args.extend_from_slice(&["--output-dir", output_dir.to_str().unwrap(), "--quiet"]);
+        assert_bad_input(toml, &minmax(&args), needles);
+    }
+    assert!(!output_dir.exists(), "a bad scenario must not start a run");
+    let missing = dir.join("missing.toml");
+    let out = minmax(&["run", "--config", missing.to_str().unwrap()]);
+    assert_bad_input("missing file", &out, &["--config", "missing.toml"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plant_and_controller_reject_bad_scenario_files_naming_key_and_value() {
+    let id = run_id("cfg-roles");
+    let dir = temp_dir(&id);
+    // Every fourth case is enough here: the same parser and validation as
+    // `run`, this checks the roles map them to exit 2 too.
+    for (i, (toml, needles)) in BAD_SCENARIOS.iter().enumerate().step_by(4) {
+        if toml.starts_with("run_id") {
+            continue; // The roles take the run id from --run-id.
+        }
+        let path = dir.join(format!("bad-{i}.toml"));
+        std::fs::write(&path, toml).unwrap();
+        for role in ["plant", "controller"] {
+            let out = minmax(&[role, "--run-id", &id, "--scenario", path.to_str().unwrap()]);
+            assert_bad_input(&format!("{role}: {toml}"), &out, needles);
+        }
+    }
+    for (role, run) in [("plant", "a/b"), ("controller", ""), ("controller", "x y")] {
+        let out = minmax(&[role, "--run-id", run]);
+        assert_bad_input(&format!("{role} --run-id '{run}'"), &out, &["run", run]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn run_rejects_bad_flag_values_naming_flag_and_value() {
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--x0", "0.1,0.2"], &["--x0", "0.1,0.2"]),
+        (&["--x0", "0.1,0.2,0.3,0.4"], &["--x0", "0.1,0.2,0.3,0.4"]),
+        (&["--x0", "0.1,NaN,0"], &["--x0", "NaN"]),
+        (&["--x0", "inf,0,0"], &["--x0", "inf"]),
+        (&["--x0", "0.9,0.9,0"], &["--x0", "0.9,0.9,0", "outside X"]),
+        (&["--x0", "a,b,c"], &["--x0", "'a'"]),
+        (&["--x0", ""], &["--x0"]),
+        (&["--x0", "1e999,0,0"], &["--x0", "1e999"]),
+        (
+            &["--disturbance", "const:0.3"],
+            &["--disturbance", "const:0.3"],
+        ),
+        (
+            &["--disturbance", "const:-inf"],
+            &["--disturbance", "const:-inf"],
+        ),
+        (&["--disturbance", "random:"], &["--disturbance", "random:"]),
+        (
+            &["--disturbance", "random:-1"],
+            &["--disturbance", "random:-1"],
+        ),
+        (&["--disturbance", "gauss"], &["--disturbance", "gauss"]),
+        (&["--nc", "0"], &["--nc", "0"]),
+        (&["--nc", "99"], &["--nc", "99"]),
+        (&["--nc", "two"], &["--nc", "two"]),
+        (&["--nc", "-1"], &["--nc", "-1"]),
+        (&["--t-max", "nan"], &["--t-max", "NaN"]),
+        (&["--t-max", "inf"], &["--t-max", "inf"]),
+        (&["--t-max", "0"], &["--t-max", "0"]),
+        (&["--delta", "0.05"], &["--delta", "0.05"]),
+        (&["--delta", "-0.01"], &["--delta", "-0.01"]),
+        (&["--delta", "nan"], &["--delta", "NaN"]),
+        (&["--watchdog-timeout", "0"], &["--watchdog-timeout", "0"]),
+        (
+            &["--watchdog-timeout", "nan"],
+            &["--watchdog-timeout", "NaN"],
+        ),
+        (&["--formulas", "printed"], &["--formulas", "printed"]),
+        (&["--mode", "fast"], &["--mode", "fast"]),
+        (&["--plant", "robot"], &["--plant", "robot"]),
+        (&["--policy", "pid"], &["--policy", "pid"]),
+        (&["--run-id", "a/b"], &["run", "a/b"]),
+        (&["--run-id", ""], &["--run-id"]),
+        (&["--speed", "1"], &["--speed"]),
+    ];
+    let id = run_id("cfg-flags");
+    let dir = temp_dir(&id);
+    let output_dir = dir.join("runs");
+    for (flags, needles) in cases {
+        let mut args = vec!["run"];
+        for pair in BASE.chunks(2) {
+            if !flags.contains(&pair[0]) {
+                args.extend_from_slice(pair);
+            }
+        }
+        args.extend_from_slice(flags);
+        args.extend_from_slice(&["--output-dir", output_dir.to_str().unwrap(), "--quiet"]);
+        assert_bad_input(&format!("{flags:?}"), &minmax(&args), needles);
+    }
+    assert!(!output_dir.exists(), "a bad flag must not start a run");
+    let _ = std::fs::remove_dir_all(&dir);
+}
