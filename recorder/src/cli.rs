@@ -200,6 +200,7 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let stop_text = match &outcome {
         Ok(StopReason::Signal) => "recorder stopping: signal received".to_string(),
         Ok(StopReason::RunEnded) => "recorder stopping: the run ended".to_string(),
+        Ok(StopReason::LauncherGone) => "recorder stopping: the launcher is gone".to_string(),
         Err(error) => format!("recording failed: {error}"),
     };
     let level = if outcome.is_ok() {

@@ -83,6 +83,8 @@ pub enum StopReason {
     Signal,
     /// The plant's final sample was recorded and the linger time passed.
     RunEnded,
+    /// The launcher that started the run died or left (node liveness).
+    LauncherGone,
 }
 
 struct Subscription<P: Debug + ZeroCopySend + 'static> {
@@ -291,8 +293,9 @@ impl Subscriptions {
             if stop_at.is_some_and(|at| now >= at) {
                 return Ok(StopReason::RunEnded);
             }
-            if liveness.due(now) {
-                self.check_peers(&mut liveness, recording)?;
+            if liveness.due(now) && self.check_peers(&mut liveness, recording)? {
+                self.drain_all(recording)?;
+                return Ok(StopReason::LauncherGone);
             }
             let mut timeout = recording
                 .writer_mut()
@@ -323,14 +326,17 @@ impl Subscriptions {
     /// Lists the run's nodes (see [`shared::contract::liveness`]): each
     /// peer that appeared, died or left goes on `/log` and to the other
     /// processes as an event; a dead peer's stale resources are removed.
+    /// Returns whether the run's launcher is gone.
     fn check_peers(
         &self,
         liveness: &mut Liveness,
         recording: &mut Recording,
-    ) -> Result<(), RunError> {
+    ) -> Result<bool, RunError> {
+        let mut launcher_gone = false;
         match liveness.check() {
             Ok(changes) => {
                 for change in changes {
+                    launcher_gone |= change.is_gone() && change.role() == "launcher";
                     let level = match change {
                         PeerChange::Died { .. } => LogLevel::Warning,
                         _ => LogLevel::Info,
@@ -344,7 +350,7 @@ impl Subscriptions {
             }
             Err(error) => recording.log(LogLevel::Warning, &error.to_string())?,
         }
-        Ok(())
+        Ok(launcher_gone)
     }
 
     /// The node's name (for diagnostics).

@@ -82,6 +82,8 @@ pub struct Controller<'a> {
     commands_sent: u64,
     diagnostics: Diagnostics,
     liveness: Liveness,
+    /// The launcher that started this run died or left: stop like on SIGTERM.
+    launcher_gone: bool,
 }
 
 impl<'a> Controller<'a> {
@@ -103,6 +105,7 @@ impl<'a> Controller<'a> {
             commands_sent: 0,
             diagnostics: Diagnostics::empty(0, 0.0),
             liveness,
+            launcher_gone: false,
         }
     }
 
@@ -118,6 +121,7 @@ impl<'a> Controller<'a> {
         let result = self.liveness.check().map(|changes| {
             for change in changes {
                 plant_appeared |= !change.is_gone() && change.role() == "plant";
+                self.launcher_gone |= change.is_gone() && change.role() == "launcher";
                 let event = change.event(EventSource::Controller, f64::NAN, u64::MAX);
                 let _ = self.ports.events.send(event);
             }
@@ -176,7 +180,7 @@ impl<'a> Controller<'a> {
             }
             self.check_peers(false);
             let _ = self.ports.state.wait(IDLE_WAIT);
-            if self.node.wait(Duration::ZERO).is_err() {
+            if self.launcher_gone || self.node.wait(Duration::ZERO).is_err() {
                 break;
             }
         }

@@ -78,6 +78,8 @@ pub struct Plant<'a> {
     previous_interval_flags: u32,
     left_x: bool,
     liveness: Liveness,
+    /// The launcher that started this run died or left: stop like on SIGTERM.
+    launcher_gone: bool,
 }
 
 /// How a sample was answered.
@@ -130,6 +132,7 @@ impl<'a> Plant<'a> {
             previous_interval_flags: 0,
             left_x: false,
             liveness,
+            launcher_gone: false,
         }
     }
 
@@ -150,6 +153,7 @@ impl<'a> Plant<'a> {
             Ok(changes) => {
                 for change in changes {
                     controller_appeared |= !change.is_gone() && change.role() == "controller";
+                    self.launcher_gone |= change.is_gone() && change.role() == "launcher";
                     let event = change.event(EventSource::Plant, time_s, sequence);
                     let _ = self.ports.events.send(event);
                 }
@@ -159,9 +163,10 @@ impl<'a> Plant<'a> {
         controller_appeared
     }
 
-    /// A termination signal (SIGINT/SIGTERM) was received.
+    /// A termination signal (SIGINT/SIGTERM) was received, or the
+    /// launcher of the run is gone (no orphaned plant).
     pub fn terminated(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
+        self.launcher_gone || self.node.wait(Duration::ZERO).is_err()
     }
 
     /// Sleeps `duration` on the node (returns early on a signal); `false`
