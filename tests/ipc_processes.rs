@@ -95,7 +95,10 @@ fn realtime_run_of_two_seconds_reports_its_deadline_misses() {
     if answered + 2 < samples - 1 {
         let overruns = stats["overruns"].as_u64().unwrap();
         let trips = stats["watchdog_trips"].as_u64().unwrap();
-        assert!(overruns + trips > 0, "unanswered samples not reported: {stats}");
+        assert!(
+            overruns + trips > 0,
+            "unanswered samples not reported: {stats}"
+        );
     }
     eprintln!(
         "realtime 2 s: {samples} samples, overruns {}, max lateness {} µs, IPC latency µs {}",
