@@ -10,6 +10,8 @@ pub const BAD_INPUT: u8 = 2;
 pub const NOT_REACHED: u8 = 3;
 /// Ran, and the state left X.
 pub const LEFT_X: u8 = 4;
+/// `replay`: ran, and some new command differs from the recorded one.
+pub const COMMANDS_DIFFER: u8 = 5;
 
 /// A bad-input error: the message names the flag or key and the value.
 /// The same type the process roles (`plant`, `controller`) raise, so every

@@ -41,8 +41,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Exit code: the replay ran and at least one command differs.
-pub const COMMANDS_DIFFER: u8 = 5;
+pub use crate::exit::COMMANDS_DIFFER;
 
 /// Who answers the replayed samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
