@@ -125,6 +125,13 @@ fn is_command_event(event: &Event) -> bool {
     event.source == EventSource::Plant as u32 && (30..=32).contains(&event.code)
 }
 
+/// A rejected command's event, or the `command_stale` event of an ignored one.
+fn is_command_or_stale_event(event: &Event) -> bool {
+    is_command_event(event)
+        || (event.source == EventSource::Plant as u32
+            && event.code == EventCode::CommandStale as u32)
+}
+
 fn plant_stats(path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap()
@@ -186,6 +193,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
             break;
         }
         // Noise the plant must ignore without moving.
+        let mut noise_sent = 0;
         for _ in 0..rng.below(3) {
             let noise = match (rng.below(3), previous) {
                 (0, Some(p)) => ("duplicate", p),
@@ -202,6 +210,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
             };
             tally.add(noise.0);
             ignored += 1;
+            noise_sent += 1;
             commands.send(noise.1).unwrap();
         }
         let kind = rng.pick(KINDS);
@@ -210,6 +219,27 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
         commands.send(case.command).unwrap();
         previous = Some(case.command);
 
+        // The plant reads the noise first: one `command_stale` event each,
+        // then the real command's own event if it is rejected.
+        let rejected_code = match case.expect {
+            Err(Some(code)) => Some(code),
+            _ => None,
+        };
+        let reported = collect_events(
+            &events,
+            noise_sent + usize::from(rejected_code.is_some()),
+            is_command_or_stale_event,
+            WAIT,
+        );
+        for stale in &reported[..noise_sent] {
+            assert_eq!(
+                stale.event_code(),
+                Some(EventCode::CommandStale),
+                "{}",
+                stale.text()
+            );
+            assert_eq!(stale.sequence, k, "{}", stale.text());
+        }
         let u = match case.expect {
             Ok(u) => {
                 expected_flags = 0;
@@ -220,7 +250,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
                 match code {
                     Some(code) => {
                         rejected += 1;
-                        let event = collect_events(&events, 1, is_command_event, WAIT)[0];
+                        let event = reported[noise_sent];
                         assert_eq!(event.event_code(), Some(code), "{}", event.text());
                         assert_eq!(event.sequence, k, "{}", event.text());
                     }

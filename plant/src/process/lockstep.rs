@@ -13,7 +13,7 @@ use super::realtime::await_answer;
 use super::{Answer, Plant};
 use crate::watchdog::Held;
 use shared::contract::ports::PortIoError;
-use shared::contract::state_flags;
+use shared::contract::{state_flags, EventCode, EventLevel};
 use shared::unicycle::UnicycleControl;
 use std::time::{Duration, Instant};
 
@@ -53,6 +53,14 @@ fn wait_for_answer(
             received_any = true;
             if command.answers_sequence != k {
                 plant.stats_mut().stale_commands += 1;
+                plant.event(
+                    EventLevel::Warn,
+                    EventCode::CommandStale,
+                    &format!(
+                        "command answers sample {} while sample {k} waits: ignored",
+                        command.answers_sequence
+                    ),
+                );
                 continue;
             }
             plant.record_latency(sent.elapsed().as_secs_f64() * 1e6, command.compute_time_us);

@@ -141,6 +141,11 @@ fn take_command(
         // Answers a sample this plant never published (another plant
         // instance): ignore.
         plant.stats_mut().stale_commands += 1;
+        plant.event(
+            EventLevel::Warn,
+            EventCode::CommandStale,
+            &format!("command answers sample {j}, newer than the current sample {k}: ignored"),
+        );
         return;
     }
     if j == k && !*answered {
