@@ -26,8 +26,9 @@ use children::ChildProcess;
 use progress::Progress;
 use serde::Serialize;
 use shared::contract::ports::{
-    create_run_node, port_counts, sleep, termination_signal, Termination,
+    create_run_node, port_counts, sleep, termination_received, termination_signal, Termination,
 };
+use shared::contract::stale;
 use shared::contract::{state_flags, ServiceNames, StateSample, STATE_QOS};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
@@ -96,6 +97,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let scenario = resolve(&args)?;
     let names = ServiceNames::new(&scenario.run_id)
         .map_err(|e| exit::bad_input(format!("--run-id: {e}")))?;
+    refuse_run_id_in_use(&scenario)?;
     let files = RunFiles::new(&args.output_dir, &scenario.run_id);
     std::fs::create_dir_all(&files.dir)
         .with_context(|| format!("creating the run directory {}", files.dir.display()))?;
@@ -116,7 +118,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     // for the recorder.
     let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;
     let mut recorder = ChildProcess::spawn("recorder", &recorder_args)?;
-    wait_for_recorder(&node, &names, &mut recorder, others)?;
+    if let Some(signal) = wait_for_recorder(&node, &names, &mut recorder, others)? {
+        // Interrupted during start-up: only the recorder exists yet.
+        let _ = recorder.stop(Duration::from_secs(15));
+        if !args.json {
+            println!("interrupted ({signal:?}) during start-up: the recorder was stopped, no other process had started");
+        }
+        return Ok(ExitCode::from(signal.exit_code()));
+    }
 
     let params = scenario.params();
     let mut progress = Progress::open(&node, &names, params, args.quiet || args.json)?;
@@ -230,31 +239,72 @@ fn path_arg(path: &Path) -> String {
     path.display().to_string()
 }
 
+/// Refuses a run id that a living run uses (two runs with one id would
+/// answer each other's samples and write one file), then removes the
+/// half-created services a run with this id killed during start-up left
+/// behind ([`shared::contract::stale`]), so the id is usable again.
+fn refuse_run_id_in_use(scenario: &Scenario) -> anyhow::Result<()> {
+    let run_id = &scenario.run_id;
+    let live = stale::live_roles(run_id)?;
+    // An external plant of this run may well be up before the launcher.
+    let conflicting: Vec<String> = live
+        .iter()
+        .filter(|(role, _)| role != "plant" || scenario.plant == PlantSource::Sim)
+        .map(|(role, pid)| format!("{role} pid {pid}"))
+        .collect();
+    if !conflicting.is_empty() {
+        return Err(exit::bad_input(format!(
+            "--run-id '{run_id}': already in use by a running run ({}); choose another id or stop that run",
+            conflicting.join(", ")
+        )));
+    }
+    let prefix = format!("{}/{run_id}/", shared::contract::SERVICE_ROOT);
+    match stale::remove_half_created_services(
+        |name| name.starts_with(&prefix),
+        stale::HALF_CREATED_MIN_AGE,
+    ) {
+        Ok(removed) if !removed.is_empty() => eprintln!(
+            "note: removed {} half-created service(s) of run '{run_id}' left by a process killed during start-up",
+            removed.len()
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("warning: could not look for half-created services of run '{run_id}': {e}"),
+    }
+    Ok(())
+}
+
 /// Waits until the recorder subscribes to the state service (so it misses
 /// no sample). A recorder that exits or never subscribes is reported and
-/// the run goes on without a recording.
+/// the run goes on without a recording. Returns the termination signal if
+/// one arrived meanwhile.
 fn wait_for_recorder(
     node: &shared::contract::ports::IpcNode,
     names: &ServiceNames,
     recorder: &mut ChildProcess,
     others: usize,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Option<Termination>> {
     let start = Instant::now();
     loop {
+        if let Some(signal) = termination_signal(node) {
+            return Ok(Some(signal));
+        }
         let (subscribers, _) = port_counts::<StateSample>(node, &names.state, &STATE_QOS)?;
         if subscribers > others {
-            return Ok(());
+            return Ok(None);
         }
         if let Some(status) = recorder.poll() {
             eprintln!("warning: the recorder exited ({status}) before subscribing; continuing without a recording");
-            return Ok(());
+            return Ok(None);
         }
         if start.elapsed() > RECORDER_START_TIMEOUT {
             eprintln!("warning: the recorder did not subscribe within {RECORDER_START_TIMEOUT:?}; continuing");
-            return Ok(());
+            return Ok(None);
         }
         if !sleep(node, Duration::from_millis(10)) {
-            anyhow::bail!("interrupted while waiting for the recorder");
+            // `sleep` consumed the signal; it was latched on the way.
+            return Ok(Some(
+                termination_received().unwrap_or(Termination::Terminate),
+            ));
         }
     }
 }

@@ -62,7 +62,13 @@ fn main() -> ExitCode {
             });
         }
     };
-    let outcome = match cli.command.unwrap_or(Command::Run(cli.run)) {
+    let command = cli.command.unwrap_or(Command::Run(cli.run));
+    if command.uses_iceoryx2() {
+        // Before anything else: a signal from now on is recorded, never a
+        // death half-way through creating a service.
+        shared::contract::ports::catch_termination_signals();
+    }
+    let outcome = match command {
         Command::Run(args) => launcher::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Plant(args) => plant::cli::run(args),
@@ -73,9 +79,34 @@ fn main() -> ExitCode {
     };
     match outcome {
         Ok(code) => code,
-        Err(error) => {
-            eprintln!("error: {error:#}");
-            ExitCode::from(exit::code_for(&error))
+        Err(error) => match shared::contract::ports::termination_received() {
+            // Stopped by a signal before it could finish (e.g. during
+            // start-up): a signal is a signal, whatever failed on the way.
+            Some(signal) => {
+                eprintln!("interrupted ({signal:?}): {error:#}");
+                ExitCode::from(signal.exit_code())
+            }
+            None => {
+                eprintln!("error: {error:#}");
+                ExitCode::from(exit::code_for(&error))
+            }
+        },
+    }
+}
+
+impl Command {
+    /// The commands that open iceoryx2 services (and so must never die of
+    /// a signal half-way through creating one). `sim` and `experiments`
+    /// keep the default signal behaviour.
+    fn uses_iceoryx2(&self) -> bool {
+        match self {
+            Command::Run(_) | Command::Plant(_) | Command::Controller(_) | Command::Replay(_) => {
+                true
+            }
+            Command::Recorder(args) => {
+                matches!(args.command, recorder::cli::RecorderCommand::Record(_))
+            }
+            Command::Sim(_) | Command::Experiments(_) => false,
         }
     }
 }

@@ -1,7 +1,9 @@
 //! The child processes: started from this same executable with the role as
 //! `argv[0]` (so `ps` shows `plant`, `controller`, `recorder`), stopped with
 //! SIGTERM (which their iceoryx2 nodes turn into a clean shutdown) and
-//! SIGKILL only if they do not exit in time.
+//! SIGKILL only if they do not exit in time. Each child also gets SIGTERM
+//! from the kernel when the launcher dies (`PR_SET_PDEATHSIG`), so a
+//! launcher killed at any instant, even during start-up, leaves no orphan.
 
 use anyhow::Context;
 use std::os::unix::process::CommandExt;
@@ -29,6 +31,27 @@ impl ChildProcess {
             .stdout(Stdio::null());
         if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
             command.env("IOX2_LOG_LEVEL", "Error");
+        }
+        let launcher_pid = std::process::id();
+        // SAFETY: the closure runs in the forked child before exec and calls
+        // only async-signal-safe functions (prctl, getppid), allocating
+        // nothing.
+        unsafe {
+            command.pre_exec(move || {
+                // The child gets SIGTERM (a clean stop: it records, answers
+                // with a stop, frees its services) when the launcher dies,
+                // however it dies, including SIGKILL during start-up when no
+                // liveness watch runs yet.
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The launcher may have died before prctl: then this child
+                // was already re-parented and must not start at all.
+                if libc::getppid() as u32 != launcher_pid {
+                    return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+                }
+                Ok(())
+            });
         }
         let child = command
             .spawn()
@@ -74,13 +97,9 @@ impl ChildProcess {
         if let Some(status) = self.poll() {
             return (Some(status), false);
         }
-        let terminated = Command::new("kill")
-            .args(["-TERM", &self.pid().to_string()])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false);
+        // SAFETY: kill(2) with the pid of our own, not yet reaped child
+        // (poll() above saw it running), so the pid cannot have been reused.
+        let terminated = unsafe { libc::kill(self.pid() as libc::pid_t, libc::SIGTERM) } == 0;
         if terminated {
             if let Some(status) = self.wait_for_exit(timeout) {
                 return (Some(status), false);
@@ -91,12 +110,17 @@ impl ChildProcess {
     }
 }
 
+/// How long a child dropped without being stopped (an error path of the
+/// launcher) gets to stop cleanly on SIGTERM before it is killed. A SIGKILL
+/// straight away could hit it while it creates a service and leave that
+/// service half-created.
+const DROP_STOP_TIMEOUT: Duration = Duration::from_secs(3);
+
 impl Drop for ChildProcess {
     fn drop(&mut self) {
         // Never leave an orphan behind, whatever path led here.
         if self.poll().is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+            let _ = self.stop(DROP_STOP_TIMEOUT);
         }
     }
 }

@@ -41,6 +41,7 @@ mod names;
 mod payloads;
 pub mod ports;
 mod qos;
+pub mod stale;
 
 #[cfg(test)]
 mod layout;

@@ -15,9 +15,14 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::fmt::Debug;
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -169,17 +174,55 @@ impl Termination {
     }
 }
 
+/// Every termination signal seen by [`termination_signal`] is also latched
+/// here (0: none, else the signal number), so that a process that fails on
+/// its way out (say, a service creation interrupted by the signal) can still
+/// exit with the signal's code ([`termination_received`]).
+static TERMINATION_RECEIVED: AtomicU8 = AtomicU8::new(0);
+
+fn fetch_termination() -> Option<Termination> {
+    use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+    let received = match SignalHandler::last_signal() {
+        Some(NonFatalFetchableSignal::Interrupt) => Some(Termination::Interrupt),
+        Some(NonFatalFetchableSignal::Terminate) => Some(Termination::Terminate),
+        _ => None,
+    };
+    if let Some(signal) = received {
+        TERMINATION_RECEIVED.store(signal.exit_code() - 128, Ordering::Relaxed);
+    }
+    received
+}
+
+/// Installs the SIGINT/SIGTERM handler now. Call it first thing in a
+/// process that will create iceoryx2 resources: from then on a signal is
+/// recorded instead of killing the process, so it can never die half-way
+/// through creating a service (which would leave that service unusable,
+/// see [`super::stale`]); the process notices it at its next check.
+pub fn catch_termination_signals() {
+    // The handler is installed on first use of iceoryx2's signal handler;
+    // nothing can be pending before it exists.
+    let _ = fetch_termination();
+}
+
 /// The termination signal received since the last check, if any. Like
 /// iceoryx2's own check (which `node.wait` and the WaitSet do), this
 /// *consumes* the signal: call it in one place, the loop that decides to
 /// stop. iceoryx2's node installs the SIGINT/SIGTERM handler.
 pub fn termination_signal(node: &IpcNode) -> Option<Termination> {
-    use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
     // Make sure the handler is installed (the node's first wait does it).
     let _ = node.signal_handling_mode();
-    match SignalHandler::last_signal() {
-        Some(NonFatalFetchableSignal::Interrupt) => Some(Termination::Interrupt),
-        Some(NonFatalFetchableSignal::Terminate) => Some(Termination::Terminate),
+    fetch_termination()
+}
+
+/// The termination signal this process has received at any time (pending
+/// or already consumed by [`termination_signal`]), if any.
+pub fn termination_received() -> Option<Termination> {
+    if let Some(signal) = fetch_termination() {
+        return Some(signal);
+    }
+    match TERMINATION_RECEIVED.load(Ordering::Relaxed) {
+        2 => Some(Termination::Interrupt),
+        15 => Some(Termination::Terminate),
         _ => None,
     }
 }
@@ -187,12 +230,18 @@ pub fn termination_signal(node: &IpcNode) -> Option<Termination> {
 /// A termination signal (SIGINT/SIGTERM) reached this process. iceoryx2's
 /// node catches them so that waits return and ports are dropped cleanly.
 pub fn termination_requested(node: &IpcNode) -> bool {
-    node.wait(Duration::ZERO).is_err()
+    termination_signal(node).is_some()
 }
 
-/// Sleeps `duration` on the node; `false` if a termination signal arrived.
+/// Sleeps `duration` (returning early if a signal arrives); `false` if a
+/// termination signal arrived.
 pub fn sleep(node: &IpcNode, duration: Duration) -> bool {
-    node.wait(duration).is_ok()
+    if termination_signal(node).is_some() {
+        return false;
+    }
+    // An EINTR only shortens the sleep; which signal it was is checked next.
+    let _ = iceoryx2_bb_posix::clock::nanosleep(duration);
+    termination_signal(node).is_none()
 }
 
 /// Subscribers and publishers currently attached to the pub-sub service
@@ -227,19 +276,54 @@ where
     T: Debug + ZeroCopySend + Copy + 'static,
 {
     let service_name = service_name(name)?;
-    node.service_builder(&service_name)
-        .publish_subscribe::<T>()
-        .history_size(qos.history_size)
-        .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
-        .max_publishers(qos.max_publishers)
-        .max_subscribers(qos.max_subscribers)
-        .max_nodes(qos.max_nodes)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| PortOpenError::PublishSubscribe {
-            name: name.to_string(),
-            reason: reason(e),
-        })
+    let open = || {
+        node.service_builder(&service_name)
+            .publish_subscribe::<T>()
+            .history_size(qos.history_size)
+            .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
+            .max_publishers(qos.max_publishers)
+            .max_subscribers(qos.max_subscribers)
+            .max_nodes(qos.max_nodes)
+            .enable_safe_overflow(true)
+            .open_or_create()
+    };
+    let hangs = |e: &PublishSubscribeOpenOrCreateError| {
+        matches!(
+            e,
+            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::HangsInCreation
+            ) | PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(
+                PublishSubscribeCreateError::HangsInCreation
+            )
+        )
+    };
+    retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::PublishSubscribe {
+        name: name.to_string(),
+        reason: reason(e),
+    })
+}
+
+/// Runs `open`; if it fails because the service "hangs in creation" (a
+/// creator killed mid-way, see [`super::stale`]), removes that stale file
+/// and tries once more.
+fn retry_if_half_created<F, E>(
+    name: &str,
+    open: impl Fn() -> Result<F, E>,
+    hangs: impl Fn(&E) -> bool,
+) -> Result<F, E> {
+    match open() {
+        Err(e) if hangs(&e) => {
+            let removed = super::stale::remove_half_created_services(
+                |service| service == name,
+                super::stale::HALF_CREATED_MIN_AGE,
+            );
+            match removed {
+                Ok(removed) if !removed.is_empty() => open(),
+                _ => Err(e),
+            }
+        }
+        other => other,
+    }
 }
 
 fn service_name(name: &str) -> Result<ServiceName, PortOpenError> {
@@ -256,16 +340,25 @@ pub fn open_event(
     name: &str,
     qos: &Qos,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, PortOpenError> {
-    node.service_builder(&service_name(name)?)
-        .event()
-        .max_notifiers(qos.max_notifiers)
-        .max_listeners(qos.max_listeners)
-        .max_nodes(qos.max_nodes)
-        .open_or_create()
-        .map_err(|e| PortOpenError::Event {
-            name: name.to_string(),
-            reason: reason(e),
-        })
+    let service_name = service_name(name)?;
+    let open = || {
+        node.service_builder(&service_name)
+            .event()
+            .max_notifiers(qos.max_notifiers)
+            .max_listeners(qos.max_listeners)
+            .max_nodes(qos.max_nodes)
+            .open_or_create()
+    };
+    let hangs = |e: &EventOpenOrCreateError| {
+        matches!(
+            e,
+            EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation)
+        )
+    };
+    retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::Event {
+        name: name.to_string(),
+        reason: reason(e),
+    })
 }
 
 /// Publisher plus notifier of one topic.

@@ -1,0 +1,195 @@
+//! What a killed process leaves behind, and how a run gets rid of it.
+//!
+//! iceoryx2 creates a service in two steps: it writes the service's static
+//! configuration file with owner read–write permissions ("still being
+//! created"), then makes it read-only ("finalised"). A process killed
+//! between the two (a SIGKILL during start-up) leaves a file that stays in
+//! the "being created" state for good, and every later open of that service
+//! fails with `HangsInCreation` — the run id would be unusable forever. The
+//! dead node's own cleanup does not remove it, because the service was never
+//! registered with the node.
+//!
+//! Creation takes milliseconds and iceoryx2's own open already waits
+//! `creation_timeout` (1 s by default) for it, so a file still "being
+//! created" after [`HALF_CREATED_MIN_AGE`] has no living creator: it is
+//! removed, which lets the next open create the service afresh. Only files
+//! whose recorded service name passes the caller's filter are touched, so
+//! one run never removes another's.
+//!
+//! [`live_roles`] answers the other start-up question — is this run id in
+//! use by a living process? — from iceoryx2's node registry, which is
+//! also where a dead peer's stale resources are removed.
+
+use super::liveness::{role_of, LivenessError};
+use iceoryx2::config::Config;
+use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::prelude::*;
+use std::os::unix::fs::PermissionsExt;
+use std::path::PathBuf;
+use std::time::{Duration, SystemTime};
+
+/// A static service file "being created" for longer than this has no
+/// living creator (iceoryx2's own open waits 1 s for a creator).
+pub const HALF_CREATED_MIN_AGE: Duration = Duration::from_secs(1);
+
+/// The permission bits iceoryx2 gives a static service file while it is
+/// being created (it is made read-only once finalised).
+const CREATING_MODE: u32 = 0o600;
+
+/// The directory holding iceoryx2's static service files, and their suffix.
+fn service_files() -> (PathBuf, String) {
+    // Reading the global config logs "no config file" unless quietened.
+    set_log_level_from_env_or(LogLevel::Error);
+    let global = &Config::global_config().global;
+    let dir = PathBuf::from(global.service_dir().to_string());
+    let suffix = Config::global_config()
+        .global
+        .service
+        .static_config_storage_suffix
+        .to_string();
+    (dir, suffix)
+}
+
+/// The service name recorded in a static service file (`service_name = "…"`).
+fn recorded_service_name(content: &str) -> Option<&str> {
+    content.lines().find_map(|line| {
+        let value = line.trim().strip_prefix("service_name")?.trim_start();
+        value
+            .strip_prefix('=')?
+            .trim()
+            .strip_prefix('"')?
+            .strip_suffix('"')
+    })
+}
+
+/// Removes every static service file that is still "being created" after
+/// `min_age` and whose service name passes `belongs`. Returns the service
+/// names removed. Files that vanish or cannot be read meanwhile are skipped
+/// (another process may be cleaning up at the same time).
+pub fn remove_half_created_services(
+    belongs: impl Fn(&str) -> bool,
+    min_age: Duration,
+) -> std::io::Result<Vec<String>> {
+    let (dir, suffix) = service_files();
+    let entries = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let now = SystemTime::now();
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if !path.to_string_lossy().ends_with(&suffix) {
+            continue;
+        }
+        let Ok(metadata) = entry.metadata() else {
+            continue;
+        };
+        let creating = metadata.permissions().mode() & 0o777 == CREATING_MODE;
+        let old_enough = metadata
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .is_some_and(|age| age >= min_age);
+        if !(metadata.is_file() && creating && old_enough) {
+            continue;
+        }
+        let Ok(content) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let Some(name) = recorded_service_name(&content) else {
+            continue;
+        };
+        if belongs(name) && std::fs::remove_file(&path).is_ok() {
+            removed.push(name.to_string());
+        }
+    }
+    Ok(removed)
+}
+
+/// The roles and process ids of the *living* nodes of run `run_id`
+/// (`mmpc/<run_id>/<role>`). Dead nodes of the run have their stale
+/// resources removed on the way.
+pub fn live_roles(run_id: &str) -> Result<Vec<(String, u32)>, LivenessError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut live = Vec::new();
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(Config::global_config(), |state| {
+        match state {
+            NodeState::Alive(view) => {
+                if let Some(details) = view.details() {
+                    if let Some(role) = role_of(details.name().as_str(), run_id) {
+                        live.push((role.to_string(), details.process_id().value() as u32));
+                    }
+                }
+            }
+            NodeState::Dead(view) => {
+                let ours = view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| role_of(d.name().as_str(), run_id).is_some());
+                if ours {
+                    dead.push(view);
+                }
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| LivenessError {
+        reason: format!("{e:?}"),
+    })?;
+    for view in dead {
+        let _ = view.try_remove_stale_resources();
+    }
+    Ok(live)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_service_name_of_a_static_file() {
+        let content =
+            "service_hash = \"4543\"\nservice_name = \"mmpc/su1/plant/state\"\nattributes = []\n";
+        assert_eq!(recorded_service_name(content), Some("mmpc/su1/plant/state"));
+        assert_eq!(recorded_service_name("attributes = []\n"), None);
+    }
+
+    #[test]
+    fn removes_only_old_half_created_files_of_the_given_run() {
+        let (dir, suffix) = service_files();
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |stem: &str, service: &str, mode: u32| {
+            let path = dir.join(format!(
+                "iox2_staletest_{stem}_{}{suffix}",
+                std::process::id()
+            ));
+            std::fs::write(&path, format!("service_name = \"{service}\"\n")).unwrap();
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).unwrap();
+            path
+        };
+        let run = format!("stale-test-{}", std::process::id());
+        let half = write("half", &format!("mmpc/{run}/plant/state"), 0o600);
+        let done = write("done", &format!("mmpc/{run}/plant/state"), 0o400);
+        let other = write("other", "mmpc/another-run/plant/state", 0o600);
+        let prefix = format!("mmpc/{run}/");
+        // Too young: nothing is removed.
+        let removed =
+            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3600))
+                .unwrap();
+        assert!(removed.is_empty());
+        let removed =
+            remove_half_created_services(|n| n.starts_with(&prefix), Duration::ZERO).unwrap();
+        assert_eq!(removed, vec![format!("mmpc/{run}/plant/state")]);
+        assert!(!half.exists());
+        assert!(done.exists(), "a finalised service must stay");
+        assert!(other.exists(), "another run's file must stay");
+        for path in [done, other] {
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
+            std::fs::remove_file(path).unwrap();
+        }
+    }
+}
