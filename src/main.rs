@@ -67,6 +67,15 @@ fn main() -> ExitCode {
         // Before anything else: a signal from now on is recorded, never a
         // death half-way through creating a service.
         shared::contract::ports::catch_termination_signals();
+    } else {
+        // A tool whose reader went away (`sim … | head -1`) ends quietly,
+        // as Unix tools do, instead of panicking on a write to a closed
+        // pipe (Rust ignores SIGPIPE by default).
+        // SAFETY: restores the default disposition of one signal before any
+        // thread exists; no handler is involved.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
     }
     let outcome = match command {
         Command::Run(args) => launcher::run(args),

@@ -187,7 +187,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             args.t_max
         )));
     }
-    if args.policy == PolicyKind::Mpc && args.nc == 0 {
+    if args.nc == 0 {
+        // Refused under every policy: a flag that means nothing for k_aux
+        // must still not be a silent typo.
         return Err(bad_input(
             "--nc 0: the control horizon needs at least one interval",
         ));

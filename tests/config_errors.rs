@@ -184,6 +184,12 @@ fn run_rejects_bad_flag_values_naming_flag_and_value() {
         (&["--plant", "robot"], &["--plant", "robot"]),
         (&["--policy", "pid"], &["--policy", "pid"]),
         (&["--run-id", "a/b"], &["run", "a/b"]),
+        (&["--run-id", ".."], &["--run-id", "'..'"]),
+        (&["--run-id", "."], &["--run-id", "'.'"]),
+        (
+            &["--watchdog-timeout", "100"],
+            &["--watchdog-timeout", "100"],
+        ),
         (&["--run-id", ""], &["--run-id"]),
         (&["--speed", "1"], &["--speed"]),
     ];
@@ -202,5 +208,11 @@ fn run_rejects_bad_flag_values_naming_flag_and_value() {
         assert_bad_input(&format!("{flags:?}"), &minmax(&args), needles);
     }
     assert!(!output_dir.exists(), "a bad flag must not start a run");
+    // `--run-id ..` must not have written next to the output directory.
+    let beside: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+    assert!(
+        beside.is_empty(),
+        "files outside the output directory: {beside:?}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -71,6 +71,7 @@ fn sim_rejects_bad_input_naming_the_flag_and_value() {
         (&["--delta", "0.05"], "0.05"),
         (&["--formulas", "printed"], "--formulas"),
         (&["--t-max", "-1"], "--t-max -1"),
+        (&["--nc", "0"], "--nc 0"),
     ];
     for (args, needle) in cases {
         let mut all = vec!["--policy", "kaux", "--json"];
@@ -87,4 +88,19 @@ fn sim_rejects_bad_input_naming_the_flag_and_value() {
     let out = sim(&["--policy", "pid"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("'pid'"));
+}
+
+#[test]
+fn sim_into_a_closed_pipe_ends_quietly() {
+    // `sim … | head -1` once head has gone: every write meets a closed pipe.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_minmax-mpc"))
+        .args(["sim", "--policy", "kaux"])
+        .stdout(writer)
+        .output()
+        .expect("start minmax-mpc");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
 }

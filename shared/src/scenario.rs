@@ -30,6 +30,12 @@ use thiserror::Error;
 /// (8 `f64`s per interval for the unicycle).
 pub const NC_MAX: usize = LAMBDA_CAPACITY / 8;
 
+/// Longest accepted watchdog timeout, seconds. The watchdog exists to stop
+/// a robot that hears no fresh command; a timeout longer than this lets it
+/// drive blind for longer than any controller here plans ahead
+/// (T_p = 2π/3 s of the unicycle is the whole prediction).
+pub const WATCHDOG_TIMEOUT_MAX_S: f64 = 1.0;
+
 /// Which feedback the controller applies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -347,11 +353,13 @@ impl Scenario {
             });
         }
         if let Some(timeout) = self.watchdog_timeout {
-            if !(timeout.is_finite() && timeout > 0.0) {
+            if !(timeout.is_finite() && timeout > 0.0 && timeout <= WATCHDOG_TIMEOUT_MAX_S) {
                 return Err(ScenarioInvalid {
                     key: "watchdog_timeout",
                     value: timeout.to_string(),
-                    reason: "must be a positive number of seconds".to_string(),
+                    reason: format!(
+                        "must be in (0, {WATCHDOG_TIMEOUT_MAX_S}] seconds: the plant keeps applying the last command this long without a fresh one"
+                    ),
                 });
             }
         }
@@ -396,6 +404,7 @@ mod tests {
             ("disturbance = \"wind\"", "disturbance"),
             ("delta = -1.0", "delta"),
             ("watchdog_timeout = 0.0", "watchdog_timeout"),
+            ("watchdog_timeout = 100.0", "watchdog_timeout"),
             ("run_id = \"a/b\"", "run_id"),
         ];
         for (text, key) in cases {

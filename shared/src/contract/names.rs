@@ -18,6 +18,10 @@ pub enum RunIdError {
     /// The run id is longer than [`RUN_ID_MAX_LEN`] bytes.
     #[error("run id '{0}' is longer than {RUN_ID_MAX_LEN} bytes")]
     TooLong(String),
+    /// The run id starts with `.` (`.`, `..`, or a hidden name): it would
+    /// name the output directory itself, its parent, or a hidden directory.
+    #[error("run id '{0}' starts with '.'; a run id is a name, never a path (no '.', '..' or hidden names)")]
+    LeadingDot(String),
     /// The run id contains a character other than `A–Z a–z 0–9 - _ .`.
     #[error("run id '{id}' contains '{character}'; only A-Z a-z 0-9 - _ . are allowed")]
     BadCharacter {
@@ -35,6 +39,11 @@ pub fn validate_run_id(run_id: &str) -> Result<(), RunIdError> {
     }
     if run_id.len() > RUN_ID_MAX_LEN {
         return Err(RunIdError::TooLong(run_id.to_string()));
+    }
+    if run_id.starts_with('.') {
+        // `.`, `..` and hidden names: a run id is a directory name under
+        // the output directory and must never resolve outside it.
+        return Err(RunIdError::LeadingDot(run_id.to_string()));
     }
     if let Some(character) = run_id
         .chars()
@@ -118,5 +127,17 @@ mod tests {
             ServiceNames::new(&"x".repeat(65)),
             Err(RunIdError::TooLong(_))
         ));
+    }
+
+    #[test]
+    fn a_run_id_is_a_name_never_a_path() {
+        for id in [".", "..", ".hidden", "..."] {
+            assert_eq!(
+                validate_run_id(id),
+                Err(RunIdError::LeadingDot(id.to_string())),
+                "{id}"
+            );
+        }
+        assert!(validate_run_id("run.1").is_ok());
     }
 }
