@@ -62,6 +62,27 @@ fn signal(pid: u32, name: &str) {
     assert!(status.success(), "kill -{name} {pid}");
 }
 
+/// The signal numbers the test sends (Linux).
+mod libc_signal {
+    pub const INT: i32 = 2;
+    pub const TERM: i32 = 15;
+}
+
+/// Waits up to `timeout` for `child` to end; kills it and panics otherwise.
+fn wait_status(child: &mut std::process::Child, timeout: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("process {} did not exit within {timeout:?}", child.id());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 struct Trial {
     signal: &'static str,
     delay_ms: u64,
@@ -86,17 +107,27 @@ fn run_trial(trial: &Trial, index: u64) -> Result<(), String> {
     let mut launcher = spawn(&args);
     std::thread::sleep(Duration::from_millis(trial.delay_ms));
     signal(launcher.id(), trial.signal);
-    let code = wait_exit(&mut launcher, Duration::from_secs(30));
+    let status = wait_status(&mut launcher, Duration::from_secs(30));
     let expected = match trial.signal {
-        "TERM" => Some(143),
-        "INT" => Some(130),
+        "TERM" => Some((143, libc_signal::TERM)),
+        "INT" => Some((130, libc_signal::INT)),
         _ => None,
     };
     let mut problems = Vec::new();
-    if let Some(expected) = expected {
+    if let Some((expected, signo)) = expected {
+        // 130/143 from the launcher itself; or, for a signal that came
+        // before `main` could install the handler (nothing started yet),
+        // death by that signal, which a shell reports as the same 130/143.
         // A run that finished before the signal arrived exits 0 or 3.
-        if code != expected && code != 0 && code != 3 {
-            problems.push(format!("launcher exited {code}, expected {expected}"));
+        use std::os::unix::process::ExitStatusExt;
+        let ok = match status.code() {
+            Some(code) => code == expected || code == 0 || code == 3,
+            None => status.signal() == Some(signo),
+        };
+        if !ok {
+            problems.push(format!(
+                "launcher ended with {status}, expected exit {expected}"
+            ));
         }
     }
     // Children stop within their own shutdown time (SIGTERM from the

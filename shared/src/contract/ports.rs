@@ -287,15 +287,17 @@ where
             .enable_safe_overflow(true)
             .open_or_create()
     };
-    let hangs = |e: &PublishSubscribeOpenOrCreateError| {
-        matches!(
-            e,
-            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                PublishSubscribeOpenError::HangsInCreation
-            ) | PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(
-                PublishSubscribeCreateError::HangsInCreation
-            )
+    let hangs = |e: &PublishSubscribeOpenOrCreateError| match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            PublishSubscribeOpenError::HangsInCreation,
         )
+        | PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(
+            PublishSubscribeCreateError::HangsInCreation,
+        ) => Some(Stuck::HalfCreated),
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            PublishSubscribeOpenError::IsMarkedForDestruction,
+        ) => Some(Stuck::Abandoned),
+        _ => None,
     };
     retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::PublishSubscribe {
         name: name.to_string(),
@@ -303,26 +305,39 @@ where
     })
 }
 
-/// Runs `open`; if it fails because the service "hangs in creation" (a
-/// creator killed mid-way, see [`super::stale`]), removes that stale file
-/// and tries once more.
+/// How a service is stuck after iceoryx2's own open has waited for it.
+enum Stuck {
+    /// "Hangs in creation": its creator was killed mid-way.
+    HalfCreated,
+    /// "Marked for destruction": its last user left, but died before it
+    /// removed the service.
+    Abandoned,
+}
+
+/// Runs `open`; if the service is stuck in a state a killed process left
+/// behind (see [`super::stale`]), removes that stale file and tries once
+/// more.
 fn retry_if_half_created<F, E>(
     name: &str,
     open: impl Fn() -> Result<F, E>,
-    hangs: impl Fn(&E) -> bool,
+    stuck: impl Fn(&E) -> Option<Stuck>,
 ) -> Result<F, E> {
     match open() {
-        Err(e) if hangs(&e) => {
-            let removed = super::stale::remove_half_created_services(
-                |service| service == name,
-                super::stale::HALF_CREATED_MIN_AGE,
-            );
+        Err(e) => {
+            let removed = match stuck(&e) {
+                Some(Stuck::HalfCreated) => super::stale::remove_half_created_services(
+                    |service| service == name,
+                    super::stale::HALF_CREATED_MIN_AGE,
+                ),
+                Some(Stuck::Abandoned) => super::stale::remove_abandoned_service(name),
+                None => return Err(e),
+            };
             match removed {
                 Ok(removed) if !removed.is_empty() => open(),
                 _ => Err(e),
             }
         }
-        other => other,
+        ok => ok,
     }
 }
 
@@ -349,11 +364,14 @@ pub fn open_event(
             .max_nodes(qos.max_nodes)
             .open_or_create()
     };
-    let hangs = |e: &EventOpenOrCreateError| {
-        matches!(
-            e,
-            EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation)
-        )
+    let hangs = |e: &EventOpenOrCreateError| match e {
+        EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation) => {
+            Some(Stuck::HalfCreated)
+        }
+        EventOpenOrCreateError::EventOpenError(EventOpenError::IsMarkedForDestruction) => {
+            Some(Stuck::Abandoned)
+        }
+        _ => None,
     };
     retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::Event {
         name: name.to_string(),

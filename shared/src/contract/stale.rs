@@ -70,6 +70,23 @@ pub fn remove_half_created_services(
     belongs: impl Fn(&str) -> bool,
     min_age: Duration,
 ) -> std::io::Result<Vec<String>> {
+    remove_service_files(belongs, min_age, true)
+}
+
+/// Removes the static file of the service `name` whatever its state. For a
+/// service that iceoryx2 reports as "marked for destruction" for longer
+/// than its own open waits: its last user left (so nobody uses it) but died
+/// before it removed the file, which would otherwise block the name for
+/// good. At worst the dead service's shared-memory segment stays behind.
+pub fn remove_abandoned_service(name: &str) -> std::io::Result<Vec<String>> {
+    remove_service_files(|service| service == name, Duration::ZERO, false)
+}
+
+fn remove_service_files(
+    belongs: impl Fn(&str) -> bool,
+    min_age: Duration,
+    only_being_created: bool,
+) -> std::io::Result<Vec<String>> {
     let (dir, suffix) = service_files();
     let entries = match std::fs::read_dir(&dir) {
         Ok(entries) => entries,
@@ -92,7 +109,7 @@ pub fn remove_half_created_services(
             .ok()
             .and_then(|m| now.duration_since(m).ok())
             .is_some_and(|age| age >= min_age);
-        if !(metadata.is_file() && creating && old_enough) {
+        if !(metadata.is_file() && (creating || !only_being_created) && old_enough) {
             continue;
         }
         let Ok(content) = std::fs::read_to_string(&path) else {
