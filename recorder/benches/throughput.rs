@@ -54,8 +54,13 @@ fn record(intervals: u64, delta: f64, path: &std::path::Path) -> Outcome {
     let params = UnicycleParams::default();
     let writer =
         RecordingWriter::create(path, WriterSettings::DEFAULT).unwrap_or_else(|e| panic!("{e}"));
-    let mut recording =
-        Recording::start(writer, params, RecorderClock::new()).unwrap_or_else(|e| panic!("{e}"));
+    let mut recording = Recording::start(
+        writer,
+        params,
+        RecorderClock::new(),
+        shared::scenario::ClockMode::Realtime,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let inputs: Vec<_> = (0..intervals).map(|k| samples(k, delta)).collect();
     let start = Instant::now();
     for (state, command, diagnostics, truth) in &inputs {

@@ -159,7 +159,7 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
         }
         Err(error) => return Err(error.into()),
     };
-    let mut recording = Recording::start(writer, scenario.params(), clock)?;
+    let mut recording = Recording::start(writer, scenario.params(), clock, scenario.mode)?;
     let started_ns = clock.unix_ns(Instant::now());
     let writer = recording.writer_mut();
     let mut run_metadata =

@@ -7,8 +7,8 @@
 //! `SceneUpdate` and `Log` so the 3D and Log panels draw the run without
 //! set-up ([`foxglove`], [`scene`]); run metadata and the scenario as an
 //! attachment ([`metadata`]). [`recording`] ties these together per sample,
-//! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`inspect`] and
-//! [`verify`] read a file back; [`read`] gives its samples and commands
+//! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`structure`],
+//! [`inspect`] and [`verify`] read a file back; [`read`] gives its samples and commands
 //! back as payloads (for `replay`). See `docs/recording.md`.
 #![warn(missing_docs)]
 
@@ -22,6 +22,7 @@ pub mod recording;
 pub mod records;
 pub mod scan;
 pub mod scene;
+pub mod structure;
 pub mod subscribe;
 pub mod topics;
 pub mod verify;

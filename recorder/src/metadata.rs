@@ -75,8 +75,11 @@ pub fn run_metadata(
     put("recorder_flush_interval_s", flush_interval_s.to_string());
     put(
         "time_convention",
-        "log_time = when the recorder received the sample (Unix ns); publish_time = the sample's own time t_k (plant clock, ns)"
-            .to_string(),
+        match scenario.mode {
+            shared::scenario::ClockMode::Lockstep => "lockstep: log_time = publish_time = run start + t_k (plant clock, Unix ns), so playback runs at the simulated speed",
+            shared::scenario::ClockMode::Realtime => "realtime: log_time = when the recorder received the message (wall clock, Unix ns); publish_time = run start + t_k (plant clock, Unix ns)",
+        }
+        .to_string(),
     );
     entries
 }

@@ -17,7 +17,7 @@
 //! [`RecordedRun::complete`] says whether it was whole.
 
 use crate::metadata::{RUN_METADATA, SCENARIO_ATTACHMENT};
-use crate::records::command_json;
+use crate::records::{command_json, status_value};
 use crate::scan::{scan_bytes_visiting, Scan};
 use crate::topics::Topic;
 use mcap::records::Record;
@@ -115,9 +115,18 @@ struct StateFields {
 struct CommandFields {
     command_sequence: u64,
     answers_sequence: u64,
+    // `null` items: recordings made before `control_nonfinite` existed.
     control: Vec<Option<f64>>,
+    #[serde(default)]
+    control_nonfinite: Vec<NonFiniteItem>,
     status: String,
     reason: String,
+}
+
+#[derive(Deserialize)]
+struct NonFiniteItem {
+    index: usize,
+    status: String,
 }
 
 /// Rebuilds a [`StateSample`] from its `/plant/state` JSON.
@@ -129,18 +138,36 @@ pub fn parse_state(json: &[u8]) -> Result<StateSample, String> {
     Ok(sample)
 }
 
-/// Reads a `/controller/command` JSON (a non-finite control, written as
-/// `null`, reads as NaN).
+/// Reads a `/controller/command` JSON: a non-finite control item, written
+/// as `0` and listed in `control_nonfinite`, reads back as the NaN or
+/// infinity it was (a `null` item of an older recording reads as NaN).
 pub fn parse_command(json: &[u8]) -> Result<RecordedCommand, String> {
     let fields: CommandFields = serde_json::from_slice(json).map_err(|e| e.to_string())?;
+    let mut control: Vec<f64> = fields
+        .control
+        .into_iter()
+        .map(|u| u.unwrap_or(f64::NAN))
+        .collect();
+    let len = control.len();
+    for item in &fields.control_nonfinite {
+        let value = status_value(&item.status).ok_or_else(|| {
+            format!(
+                "control_nonfinite: status '{}' is not nan, +inf or -inf",
+                item.status
+            )
+        })?;
+        let slot = control.get_mut(item.index).ok_or_else(|| {
+            format!(
+                "control_nonfinite: index {} is outside the {} control items",
+                item.index, len
+            )
+        })?;
+        *slot = value;
+    }
     Ok(RecordedCommand {
         command_sequence: fields.command_sequence,
         answers_sequence: fields.answers_sequence,
-        control: fields
-            .control
-            .into_iter()
-            .map(|u| u.unwrap_or(f64::NAN))
-            .collect(),
+        control,
         status: fields.status,
         reason: fields.reason,
     })
@@ -267,6 +294,21 @@ mod tests {
             ("stop", "target_reached")
         );
         assert_eq!(view.control, vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_non_finite_control_reads_back_as_the_value_it_was() {
+        let mut buffer = Vec::new();
+        let mut command = Command::apply(3, &[0.5, 0.5]).expect("fits");
+        command.control[0] = f64::NEG_INFINITY;
+        command.control[1] = f64::NAN;
+        let view = command_view(&command, &mut buffer).expect("view");
+        let json: serde_json::Value = serde_json::from_slice(&buffer).expect("json");
+        assert_eq!(json["control"], serde_json::json!([0.0, 0.0]));
+        assert_eq!(json["u1_status"], "-inf");
+        assert!(json.get("u1").is_none());
+        assert_eq!(view.control[0], f64::NEG_INFINITY);
+        assert!(view.control[1].is_nan());
     }
 
     #[test]

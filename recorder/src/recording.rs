@@ -4,14 +4,20 @@
 //! This is the recorder without IPC, so tests and the throughput bench feed
 //! it directly; [`crate::subscribe`] feeds it from iceoryx2.
 //!
-//! Times: `log_time` is when the recorder received the sample (wall clock,
-//! ns since the Unix epoch, from one monotonic clock so it never goes
-//! back); `publish_time` is the sample's own time `t_k` on the plant clock,
-//! ns. Foxglove's well-known messages are stamped with `log_time`, so the 3D
-//! panel lines up with the playback clock.
+//! Times come from a [`TimeBase`]: `publish_time` is the plant clock on the
+//! Unix axis, `log_time` the plant clock in lockstep and the receive time
+//! in realtime (see [`crate::clock`]). Foxglove's well-known messages are
+//! stamped with `log_time`, so the 3D panel lines up with the playback
+//! clock.
+//!
+//! Order at the start: the first state sample writes `/tf` first, then the
+//! static scene with the same stamp, so the `world` and `robot` frames
+//! exist from the first scene entity on; events and notices received
+//! before it are held back and written with its stamp, so the file starts
+//! with the run's first sample.
 
-use crate::clock::seconds_to_ns;
 pub use crate::clock::RecorderClock;
+use crate::clock::{Stamp, TimeBase};
 use crate::foxglove::{Log, LogLevel, Time};
 use crate::records::{self, DecodeError};
 use crate::scene::{write_json, SceneBuilder};
@@ -20,6 +26,7 @@ use crate::writer::{RecordingWriteError, RecordingWriter, WriteCounts};
 use shared::contract::{
     Command, Diagnostics, Event, GroundTruth, StateSample, PREDICTION_CAPACITY,
 };
+use shared::scenario::ClockMode;
 use shared::unicycle::UnicycleParams;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -75,6 +82,21 @@ pub struct ServiceCounts {
 /// Ring of recent `(k, t_k)`, to stamp a command with its sample's time.
 const SAMPLE_TIMES: usize = 1024;
 
+/// Messages held back before the first sample beyond this many are
+/// written at once with the wall clock (a run whose plant never starts
+/// still gets its notices recorded).
+const MAX_HELD_BACK: usize = 256;
+
+/// A message received before the time base existed.
+enum HeldBack {
+    Event(Box<Event>),
+    Log {
+        level: LogLevel,
+        message: String,
+        name: &'static str,
+    },
+}
+
 /// A run being recorded.
 pub struct Recording {
     writer: RecordingWriter,
@@ -89,16 +111,23 @@ pub struct Recording {
     delta_s: f64,
     events_written: u64,
     logs_written: u64,
+    times: TimeBase,
+    held_back: Vec<HeldBack>,
+    static_written: bool,
+    /// Last stamp per topic, so that no channel's times go back.
+    last_stamps: [Stamp; Topic::ALL.len()],
 }
 
 impl Recording {
-    /// Starts a recording on an open writer: writes the static scene.
+    /// Starts a recording of a run in `mode` on an open writer. Nothing is
+    /// written until the first sample (the static scene comes with it).
     pub fn start(
         writer: RecordingWriter,
         params: UnicycleParams,
         clock: RecorderClock,
+        mode: ClockMode,
     ) -> Result<Self, RecordingWriteError> {
-        let mut recording = Self {
+        Ok(Self {
             writer,
             scene: SceneBuilder::new(params, PREDICTION_CAPACITY),
             clock,
@@ -111,15 +140,63 @@ impl Recording {
             delta_s: params.delta,
             events_written: 0,
             logs_written: 0,
-        };
-        let now = recording.clock.unix_ns(Instant::now());
-        let _ = recording
-            .scene
-            .write_static(Time::from_ns(now), &mut recording.derived);
-        recording
-            .writer
-            .write(Topic::StaticScene, 0, now, 0, &recording.derived)?;
-        Ok(recording)
+            times: TimeBase::new(mode, params.delta),
+            held_back: Vec::new(),
+            static_written: false,
+            last_stamps: [Stamp {
+                log_ns: 0,
+                publish_ns: 0,
+            }; Topic::ALL.len()],
+        })
+    }
+
+    /// Whether `log_time` follows the plant clock (a lockstep run).
+    pub fn is_lockstep(&self) -> bool {
+        self.times.is_lockstep()
+    }
+
+    /// Writes one message, never letting its channel's times go back.
+    fn put(
+        &mut self,
+        topic: Topic,
+        sequence: u64,
+        stamp: Stamp,
+        derived: bool,
+    ) -> Result<(), RecordingWriteError> {
+        let last = &mut self.last_stamps[topic.index()];
+        last.log_ns = last.log_ns.max(stamp.log_ns);
+        last.publish_ns = last.publish_ns.max(stamp.publish_ns);
+        let (log, publish) = (last.log_ns, last.publish_ns);
+        let data = if derived { &self.derived } else { &self.json };
+        self.writer.write(topic, sequence, log, publish, data)
+    }
+
+    /// Writes what was held back before the time base existed.
+    fn release_held_back(&mut self) -> Result<(), RecordingWriteError> {
+        for message in std::mem::take(&mut self.held_back) {
+            match message {
+                HeldBack::Event(event) => self.on_event_at(&event, None)?,
+                HeldBack::Log {
+                    level,
+                    message,
+                    name,
+                } => self.write_log(level, &message, name, None)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// The `log_time` for an event or notice received at `received_ns`,
+    /// or `None` if it must be held back.
+    fn notice_time(&mut self, received_ns: Option<u64>) -> Option<u64> {
+        let now = received_ns.unwrap_or_else(|| self.clock.unix_ns(Instant::now()));
+        match self.times.now(now) {
+            Some(at) => Some(at),
+            None if received_ns.is_none() || self.held_back.len() >= MAX_HELD_BACK => {
+                Some(self.times.fallback(now))
+            }
+            None => None,
+        }
     }
 
     /// The clock that stamps `log_time`.
@@ -152,7 +229,7 @@ impl Recording {
         service: Service,
         sequence: u64,
         error: &DecodeError,
-        log_time: u64,
+        received_ns: u64,
     ) -> Result<(), RecordingWriteError> {
         self.counts[service as usize].rejected += 1;
         self.log_text.clear();
@@ -163,7 +240,7 @@ impl Recording {
             service.label()
         );
         let text = std::mem::take(&mut self.log_text);
-        let result = self.log_at(LogLevel::Warning, &text, log_time);
+        let result = self.log_at(LogLevel::Warning, &text, received_ns);
         self.log_text = text;
         result
     }
@@ -175,34 +252,41 @@ impl Recording {
         sample: &StateSample,
         received: Instant,
     ) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(received);
+        let received_ns = self.clock.unix_ns(received);
         let first = self.received(Service::State, sample.sequence);
         let [x, y, theta] = match records::state_json(sample, &mut self.json) {
             Ok(state) => state,
-            Err(error) => return self.rejected(Service::State, sample.sequence, &error, log_time),
+            Err(error) => {
+                return self.rejected(Service::State, sample.sequence, &error, received_ns)
+            }
         };
+        self.sample_times[(sample.sequence % SAMPLE_TIMES as u64) as usize] =
+            (sample.sequence, sample.time_s);
+        let stamp = self.times.state(sample.time_s, received_ns);
+        let seq = sample.sequence;
+        let time = Time::from_ns(stamp.log_ns);
+        // The frames first: every scene entity refers to them.
+        let _ = self
+            .scene
+            .write_transform(time, x, y, theta, &mut self.derived);
+        self.put(Topic::Transform, seq, stamp, true)?;
+        if !self.static_written {
+            let _ = self.scene.write_static(time, &mut self.derived);
+            self.put(Topic::StaticScene, 0, stamp, true)?;
+            self.static_written = true;
+        }
+        self.put(Topic::State, seq, stamp, false)?;
+        let _ = self.scene.write_cone(time, x, y, &mut self.derived);
+        self.put(Topic::Cone, seq, stamp, true)?;
+        self.release_held_back()?;
         if first && sample.sequence > 0 {
             let text = format!(
                 "recorder joined late: first state sample k = {} (t = {} s); earlier samples are not in this file",
                 sample.sequence, sample.time_s
             );
-            self.log_at(LogLevel::Warning, &text, log_time)?;
+            self.log_at(LogLevel::Warning, &text, received_ns)?;
         }
-        self.sample_times[(sample.sequence % SAMPLE_TIMES as u64) as usize] =
-            (sample.sequence, sample.time_s);
-        let publish_time = seconds_to_ns(sample.time_s);
-        let seq = sample.sequence;
-        self.writer
-            .write(Topic::State, seq, log_time, publish_time, &self.json)?;
-        let stamp = Time::from_ns(log_time);
-        let _ = self
-            .scene
-            .write_transform(stamp, x, y, theta, &mut self.derived);
-        self.writer
-            .write(Topic::Transform, seq, log_time, publish_time, &self.derived)?;
-        let _ = self.scene.write_cone(stamp, x, y, &mut self.derived);
-        self.writer
-            .write(Topic::Cone, seq, log_time, publish_time, &self.derived)
+        Ok(())
     }
 
     /// Records a command: `/controller/command`.
@@ -211,7 +295,7 @@ impl Recording {
         command: &Command,
         received: Instant,
     ) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(received);
+        let received_ns = self.clock.unix_ns(received);
         let seq = command.command_sequence;
         self.received(Service::Command, seq);
         // `t_k` of the answered sample, as the plant stamped it; if the
@@ -224,11 +308,11 @@ impl Recording {
             command.answers_sequence as f64 * self.delta_s
         };
         if let Err(error) = records::command_json(command, Some(answered_time), &mut self.json) {
-            return self.rejected(Service::Command, seq, &error, log_time);
+            return self.rejected(Service::Command, seq, &error, received_ns);
         }
-        let publish_time = seconds_to_ns(answered_time);
-        self.writer
-            .write(Topic::Command, seq, log_time, publish_time, &self.json)
+        let stamp = self.times.sample(answered_time, received_ns);
+        self.put(Topic::Command, seq, stamp, false)?;
+        self.release_held_back()
     }
 
     /// Records diagnostics: `/controller/diagnostics` and `/scene/prediction`.
@@ -237,7 +321,7 @@ impl Recording {
         diagnostics: &Diagnostics,
         received: Instant,
     ) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(received);
+        let received_ns = self.clock.unix_ns(received);
         let seq = diagnostics.answers_sequence;
         self.received(Service::Diagnostics, seq);
         if self.value_at_start.is_none() && diagnostics.value.is_finite() {
@@ -246,11 +330,10 @@ impl Recording {
         if let Err(error) =
             records::diagnostics_json(diagnostics, self.value_at_start, &mut self.json)
         {
-            return self.rejected(Service::Diagnostics, seq, &error, log_time);
+            return self.rejected(Service::Diagnostics, seq, &error, received_ns);
         }
-        let publish_time = seconds_to_ns(diagnostics.time_s);
-        self.writer
-            .write(Topic::Diagnostics, seq, log_time, publish_time, &self.json)?;
+        let stamp = self.times.sample(diagnostics.time_s, received_ns);
+        self.put(Topic::Diagnostics, seq, stamp, false)?;
         let points = (0..diagnostics.prediction_len as usize)
             .map_while(|i| diagnostics.predicted_state(i))
             .filter_map(|state| match *state {
@@ -259,14 +342,9 @@ impl Recording {
             });
         let _ = self
             .scene
-            .write_prediction(Time::from_ns(log_time), points, &mut self.derived);
-        self.writer.write(
-            Topic::Prediction,
-            seq,
-            log_time,
-            publish_time,
-            &self.derived,
-        )
+            .write_prediction(Time::from_ns(stamp.log_ns), points, &mut self.derived);
+        self.put(Topic::Prediction, seq, stamp, true)?;
+        self.release_held_back()
     }
 
     /// Records ground truth: `/plant/ground_truth`.
@@ -275,19 +353,14 @@ impl Recording {
         truth: &GroundTruth,
         received: Instant,
     ) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(received);
+        let received_ns = self.clock.unix_ns(received);
         self.received(Service::GroundTruth, truth.sequence);
         if let Err(error) = records::ground_truth_json(truth, &mut self.json) {
-            return self.rejected(Service::GroundTruth, truth.sequence, &error, log_time);
+            return self.rejected(Service::GroundTruth, truth.sequence, &error, received_ns);
         }
-        let publish_time = seconds_to_ns(truth.time_s);
-        self.writer.write(
-            Topic::GroundTruth,
-            truth.sequence,
-            log_time,
-            publish_time,
-            &self.json,
-        )
+        let stamp = self.times.sample(truth.time_s, received_ns);
+        self.put(Topic::GroundTruth, truth.sequence, stamp, false)?;
+        self.release_held_back()
     }
 
     /// Records an event: `/events` and `/log`.
@@ -296,14 +369,29 @@ impl Recording {
         event: &Event,
         received: Instant,
     ) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(received);
+        let received_ns = self.clock.unix_ns(received);
+        self.on_event_at(event, Some(received_ns))
+    }
+
+    fn on_event_at(
+        &mut self,
+        event: &Event,
+        received_ns: Option<u64>,
+    ) -> Result<(), RecordingWriteError> {
+        let Some(log_time) = self.notice_time(received_ns) else {
+            self.held_back.push(HeldBack::Event(Box::new(*event)));
+            return Ok(());
+        };
         let seq = self.events_written;
         self.received(Service::Events, seq);
         records::event_json(event, &mut self.json);
         // Events from different processes are not ordered in plant time, so
-        // their publish time is the receive time.
-        self.writer
-            .write(Topic::Events, seq, log_time, log_time, &self.json)?;
+        // their publish time is their log time.
+        let stamp = Stamp {
+            log_ns: log_time,
+            publish_ns: log_time,
+        };
+        self.put(Topic::Events, seq, stamp, false)?;
         self.events_written += 1;
         let level = match records::level_name(event.level) {
             "info" => LogLevel::Info,
@@ -317,33 +405,49 @@ impl Recording {
             self.log_text.push_str(event.text());
         }
         let text = std::mem::take(&mut self.log_text);
-        let result = self.write_log(level, &text, records::source_name(event.source), log_time);
+        let result = self.write_log(
+            level,
+            &text,
+            records::source_name(event.source),
+            Some(log_time),
+        );
         self.log_text = text;
         result
     }
 
-    /// Writes a recorder notice to `/log`, stamped now.
+    /// Writes a recorder notice to `/log`, stamped now (held back until the
+    /// first sample if none has arrived yet).
     pub fn log(&mut self, level: LogLevel, message: &str) -> Result<(), RecordingWriteError> {
-        let log_time = self.clock.unix_ns(Instant::now());
-        self.log_at(level, message, log_time)
+        let received_ns = self.clock.unix_ns(Instant::now());
+        self.log_at(level, message, received_ns)
     }
 
     fn log_at(
         &mut self,
         level: LogLevel,
         message: &str,
-        log_time: u64,
+        received_ns: u64,
     ) -> Result<(), RecordingWriteError> {
-        self.write_log(level, message, "recorder", log_time)
+        self.write_log(level, message, "recorder", Some(received_ns))
     }
 
+    /// Writes a `/log` message; `received_ns = None` means "now, and do not
+    /// hold it back".
     fn write_log(
         &mut self,
         level: LogLevel,
         message: &str,
-        name: &str,
-        log_time: u64,
+        name: &'static str,
+        received_ns: Option<u64>,
     ) -> Result<(), RecordingWriteError> {
+        let Some(log_time) = self.notice_time(received_ns) else {
+            self.held_back.push(HeldBack::Log {
+                level,
+                message: message.to_string(),
+                name,
+            });
+            return Ok(());
+        };
         let log = Log {
             timestamp: Time::from_ns(log_time),
             level,
@@ -354,8 +458,11 @@ impl Recording {
         };
         let _ = write_json(&log, &mut self.derived);
         let seq = self.logs_written;
-        self.writer
-            .write(Topic::Log, seq, log_time, log_time, &self.derived)?;
+        let stamp = Stamp {
+            log_ns: log_time,
+            publish_ns: log_time,
+        };
+        self.put(Topic::Log, seq, stamp, true)?;
         self.logs_written += 1;
         Ok(())
     }
@@ -381,6 +488,8 @@ impl Recording {
     /// Writes the `recorder_summary` metadata record, the summary section
     /// and the footer.
     pub fn finish(mut self) -> Result<WriteCounts, RecordingWriteError> {
+        // A run without any sample: what was held back, stamped now.
+        self.release_held_back()?;
         let entries = self.summary_entries();
         self.writer.write_metadata("recorder_summary", entries)?;
         self.writer.finish()

@@ -5,9 +5,24 @@
 //! Each `*_json` function checks the payload a peer sent (dimension fields
 //! within capacity and as the unicycle needs, finite state) and serialises
 //! it into a reused buffer; a payload that fails is a [`DecodeError`] that
-//! the recorder logs and counts instead of writing. JSON has no NaN or
-//! infinity: non-finite numbers are written as `null` (the schemas in
-//! `recorder/schemas/minmax/` allow it where it can happen).
+//! the recorder logs and counts instead of writing.
+//!
+//! JSON has no NaN or infinity, and Foxglove's JSON Schema reader takes one
+//! `type` per field and no arrays of arrays, so `["number", "null"]` is not
+//! an option. Numbers that may be non-finite or absent are therefore
+//! written as (see `docs/recording.md`, "Non-finite and absent numbers"):
+//!
+//! * a scalar `f`: the field only when finite, and always `f_status`, one
+//!   of `finite`, `nan`, `+inf`, `-inf`, `absent`;
+//! * a number array `a`: every item a number (a non-finite one as `0`),
+//!   and always `a_nonfinite`, the list of `{index, status}` of the items
+//!   that are not finite (empty when all are).
+//!
+//! Numbers that the contract says are always finite (`t_k`, solve and
+//! compute times, running cost) are checked: a sample where one is not is a
+//! [`DecodeError::NotFinite`] naming the field, logged instead of written.
+//! Λ is one flat array with its dimensions (`lambda_intervals`,
+//! `lambda_rows`, `lambda_row_len`).
 
 use serde::Serialize;
 use shared::contract::{
@@ -38,7 +53,84 @@ pub enum DecodeError {
     NotUnicycle(u32),
     /// A state component is NaN or infinite.
     #[error("state = {0:?} has a non-finite component")]
-    NotFinite([f64; 3]),
+    NotFiniteState([f64; 3]),
+    /// A number the contract says is finite is not.
+    #[error("{field} = {value} is not finite")]
+    NotFinite {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+fn check_finite(field: &'static str, value: f64) -> Result<f64, DecodeError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DecodeError::NotFinite { field, value })
+    }
+}
+
+/// The `*_status` word of a number that may be non-finite or absent.
+pub fn number_status(value: Option<f64>) -> &'static str {
+    match value {
+        None => "absent",
+        Some(v) if v.is_finite() => "finite",
+        Some(v) if v.is_nan() => "nan",
+        Some(v) if v > 0.0 => "+inf",
+        Some(_) => "-inf",
+    }
+}
+
+/// The value a `*_status` word stands for (`None` for `absent` or an
+/// unknown word), for reading a recording back.
+pub fn status_value(status: &str) -> Option<f64> {
+    match status {
+        "nan" => Some(f64::NAN),
+        "+inf" => Some(f64::INFINITY),
+        "-inf" => Some(f64::NEG_INFINITY),
+        _ => None,
+    }
+}
+
+/// A scalar that may be non-finite or absent: the finite value, if any.
+fn finite(value: Option<f64>) -> Option<f64> {
+    value.filter(|v| v.is_finite())
+}
+
+/// A number array written with its non-finite items as `0`.
+struct Numbers<'a>(&'a [f64]);
+
+impl Serialize for Numbers<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.iter().map(|&v| if v.is_finite() { v } else { 0.0 }))
+    }
+}
+
+/// One non-finite item of a number array.
+#[derive(Serialize)]
+struct NonFiniteItem {
+    index: usize,
+    status: &'static str,
+}
+
+/// The `{index, status}` of the non-finite items of a number array.
+struct NonFinite<'a>(&'a [f64]);
+
+impl Serialize for NonFinite<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(
+            self.0
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_finite())
+                .map(|(index, &v)| NonFiniteItem {
+                    index,
+                    status: number_status(Some(v)),
+                }),
+        )
+    }
 }
 
 fn check_dim(field: &'static str, value: u32, max: usize) -> Result<usize, DecodeError> {
@@ -56,7 +148,7 @@ pub fn unicycle_state(sample: &StateSample) -> Result<[f64; 3], DecodeError> {
     }
     let state = [sample.state[0], sample.state[1], sample.state[2]];
     if !state.iter().all(|v| v.is_finite()) {
-        return Err(DecodeError::NotFinite(state));
+        return Err(DecodeError::NotFiniteState(state));
     }
     Ok(state)
 }
@@ -88,7 +180,7 @@ pub fn state_json(sample: &StateSample, out: &mut Vec<u8>) -> Result<[f64; 3], D
     let [x, y, theta] = unicycle_state(sample)?;
     let json = StateJson {
         sequence: sample.sequence,
-        t: sample.time_s,
+        t: check_finite("time_s", sample.time_s)?,
         x,
         y,
         theta,
@@ -113,10 +205,17 @@ pub fn state_json(sample: &StateSample, out: &mut Vec<u8>) -> Result<[f64; 3], D
 struct CommandJson<'a> {
     command_sequence: u64,
     answers_sequence: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     t: Option<f64>,
+    t_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     u1: Option<f64>,
+    u1_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     u2: Option<f64>,
-    control: &'a [f64],
+    u2_status: &'static str,
+    control: Numbers<'a>,
+    control_nonfinite: NonFinite<'a>,
     status: &'static str,
     reason: &'static str,
     compute_time_ms: f64,
@@ -131,13 +230,19 @@ pub fn command_json(
 ) -> Result<(), DecodeError> {
     check_dim("control_dim", command.control_dim, CONTROL_CAPACITY)?;
     let control = command.control();
+    let compute_time_ms = check_finite("compute_time_us", command.compute_time_us)? / 1e3;
+    let (u1, u2) = (control.first().copied(), control.get(1).copied());
     let json = CommandJson {
         command_sequence: command.command_sequence,
         answers_sequence: command.answers_sequence,
-        t: answered_time_s,
-        u1: control.first().copied(),
-        u2: control.get(1).copied(),
-        control,
+        t: finite(answered_time_s),
+        t_status: number_status(answered_time_s),
+        u1: finite(u1),
+        u1_status: number_status(u1),
+        u2: finite(u2),
+        u2_status: number_status(u2),
+        control: Numbers(control),
+        control_nonfinite: NonFinite(control),
         status: match command.status {
             command_status::APPLY => "apply",
             command_status::STOP => "stop",
@@ -147,7 +252,7 @@ pub fn command_json(
             0 => "",
             code => shared::contract::EventCode::from_u32(code).map_or("unknown", |c| c.name()),
         },
-        compute_time_ms: command.compute_time_us / 1e3,
+        compute_time_ms,
     };
     write(&json, out);
     Ok(())
@@ -166,49 +271,27 @@ struct PoseJson {
 struct DiagnosticsJson<'a> {
     answers_sequence: u64,
     t: f64,
-    value: f64,
-    value_kaux: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    value: Option<f64>,
+    value_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    value_kaux: Option<f64>,
+    value_kaux_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     value_at_start: Option<f64>,
+    value_at_start_status: &'static str,
     feasible: bool,
     solve_time_ms: f64,
     policy: &'static str,
     solve_status: &'a str,
     nc: u32,
-    lambda: LambdaJson<'a>,
+    lambda: Numbers<'a>,
+    lambda_nonfinite: NonFinite<'a>,
+    lambda_intervals: usize,
+    lambda_rows: usize,
+    lambda_row_len: usize,
     prediction: PredictionJson<'a>,
-}
-
-/// Λ as `[interval][component][offset, gains…]`, serialised straight from
-/// the payload's flat array.
-struct LambdaJson<'a> {
-    flat: &'a [f64],
-    intervals: usize,
-    rows: usize,
-    row_len: usize,
-}
-
-impl Serialize for LambdaJson<'_> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let row_len = self.row_len;
-        serializer.collect_seq(
-            self.flat
-                .chunks(self.rows * row_len)
-                .take(self.intervals)
-                .map(|interval| Rows { interval, row_len }),
-        )
-    }
-}
-
-/// The rows of one interval of Λ.
-struct Rows<'a> {
-    interval: &'a [f64],
-    row_len: usize,
-}
-
-impl Serialize for Rows<'_> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.collect_seq(self.interval.chunks(self.row_len))
-    }
+    prediction_nonfinite: PredictionNonFinite<'a>,
 }
 
 /// The valid predicted states as `{x, y, theta}` objects.
@@ -219,12 +302,49 @@ impl Serialize for PredictionJson<'_> {
         use serde::ser::SerializeSeq;
         let len = self.0.prediction_len as usize;
         let mut seq = serializer.serialize_seq(Some(len))?;
+        let zero = |v: f64| if v.is_finite() { v } else { 0.0 };
         for state in (0..len).map_while(|i| self.0.predicted_state(i)) {
             if let [x, y, theta, ..] = *state {
-                seq.serialize_element(&PoseJson { x, y, theta })?;
+                let pose = PoseJson {
+                    x: zero(x),
+                    y: zero(y),
+                    theta: zero(theta),
+                };
+                seq.serialize_element(&pose)?;
             }
         }
         seq.end()
+    }
+}
+
+/// One non-finite component of a predicted state.
+#[derive(Serialize)]
+struct PoseNonFinite {
+    index: usize,
+    field: &'static str,
+    status: &'static str,
+}
+
+/// The `{index, field, status}` of the non-finite predicted components.
+struct PredictionNonFinite<'a>(&'a Diagnostics);
+
+impl Serialize for PredictionNonFinite<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let len = self.0.prediction_len as usize;
+        let items = (0..len)
+            .map_while(|i| self.0.predicted_state(i).map(|state| (i, state)))
+            .flat_map(|(index, state)| {
+                ["x", "y", "theta"]
+                    .into_iter()
+                    .zip(state.iter().copied())
+                    .filter(|(_, v)| !v.is_finite())
+                    .map(move |(field, v)| PoseNonFinite {
+                        index,
+                        field,
+                        status: number_status(Some(v)),
+                    })
+            });
+        serializer.collect_seq(items)
     }
 }
 
@@ -256,18 +376,23 @@ pub fn diagnostics_json(
         LAMBDA_CAPACITY / (rows * row_len).max(1),
     )?;
     let (intervals, rows, row_len) = if rows * row_len == 0 {
-        (0, 1, 1)
+        (0, 0, 0)
     } else {
         (intervals, rows, row_len)
     };
+    let lambda = &diagnostics.lambda[..intervals * rows * row_len];
+    let (value, value_kaux) = (Some(diagnostics.value), Some(diagnostics.value_kaux));
     let json = DiagnosticsJson {
         answers_sequence: diagnostics.answers_sequence,
-        t: diagnostics.time_s,
-        value: diagnostics.value,
-        value_kaux: diagnostics.value_kaux,
-        value_at_start,
+        t: check_finite("time_s", diagnostics.time_s)?,
+        value: finite(value),
+        value_status: number_status(value),
+        value_kaux: finite(value_kaux),
+        value_kaux_status: number_status(value_kaux),
+        value_at_start: finite(value_at_start),
+        value_at_start_status: number_status(value_at_start),
         feasible: diagnostics.value != f64::INFINITY,
-        solve_time_ms: diagnostics.solve_time_us / 1e3,
+        solve_time_ms: check_finite("solve_time_us", diagnostics.solve_time_us)? / 1e3,
         policy: match diagnostics.policy {
             0 => "kaux",
             1 => "mpc",
@@ -275,13 +400,13 @@ pub fn diagnostics_json(
         },
         solve_status: diagnostics.solve_status(),
         nc: diagnostics.lambda_intervals,
-        lambda: LambdaJson {
-            flat: &diagnostics.lambda,
-            intervals,
-            rows,
-            row_len,
-        },
+        lambda: Numbers(lambda),
+        lambda_nonfinite: NonFinite(lambda),
+        lambda_intervals: intervals,
+        lambda_rows: rows,
+        lambda_row_len: row_len,
         prediction: PredictionJson(diagnostics),
+        prediction_nonfinite: PredictionNonFinite(diagnostics),
     };
     write(&json, out);
     Ok(())
@@ -292,11 +417,19 @@ pub fn diagnostics_json(
 struct GroundTruthJson<'a> {
     sequence: u64,
     t: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     d: Option<f64>,
-    disturbance: &'a [f64],
+    d_status: &'static str,
+    disturbance: Numbers<'a>,
+    disturbance_nonfinite: NonFinite<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     u1_applied: Option<f64>,
+    u1_applied_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     u2_applied: Option<f64>,
-    control_applied: &'a [f64],
+    u2_applied_status: &'static str,
+    control_applied: Numbers<'a>,
+    control_applied_nonfinite: NonFinite<'a>,
     running_cost: f64,
 }
 
@@ -309,15 +442,23 @@ pub fn ground_truth_json(truth: &GroundTruth, out: &mut Vec<u8>) -> Result<(), D
     )?;
     check_dim("control_dim", truth.control_dim, CONTROL_CAPACITY)?;
     let control = truth.control_applied();
+    let disturbance = truth.disturbance();
+    let d = disturbance.first().copied();
+    let (u1, u2) = (control.first().copied(), control.get(1).copied());
     let json = GroundTruthJson {
         sequence: truth.sequence,
-        t: truth.time_s,
-        d: truth.disturbance().first().copied(),
-        disturbance: truth.disturbance(),
-        u1_applied: control.first().copied(),
-        u2_applied: control.get(1).copied(),
-        control_applied: control,
-        running_cost: truth.running_cost,
+        t: check_finite("time_s", truth.time_s)?,
+        d: finite(d),
+        d_status: number_status(d),
+        disturbance: Numbers(disturbance),
+        disturbance_nonfinite: NonFinite(disturbance),
+        u1_applied: finite(u1),
+        u1_applied_status: number_status(u1),
+        u2_applied: finite(u2),
+        u2_applied_status: number_status(u2),
+        control_applied: Numbers(control),
+        control_applied_nonfinite: NonFinite(control),
+        running_cost: check_finite("running_cost", truth.running_cost)?,
     };
     write(&json, out);
     Ok(())
@@ -347,8 +488,12 @@ pub fn level_name(level: u32) -> &'static str {
 /// `/events`.
 #[derive(Serialize)]
 struct EventJson<'a> {
-    t: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    t: Option<f64>,
+    t_status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     sequence: Option<u64>,
+    sequence_status: &'static str,
     source: &'static str,
     level: &'static str,
     code: u32,
@@ -359,9 +504,18 @@ struct EventJson<'a> {
 /// Serialises an event into `out` (events always decode: unknown codes,
 /// sources and levels are written as `unknown`, invalid text as "").
 pub fn event_json(event: &Event, out: &mut Vec<u8>) {
+    // NaN is the contract's "no time": it reads as absent, not as nan.
+    let t = (!event.time_s.is_nan()).then_some(event.time_s);
+    let sequence = (event.sequence != u64::MAX).then_some(event.sequence);
     let json = EventJson {
-        t: event.time_s,
-        sequence: (event.sequence != u64::MAX).then_some(event.sequence),
+        t: finite(t),
+        t_status: number_status(t),
+        sequence,
+        sequence_status: if sequence.is_some() {
+            "present"
+        } else {
+            "absent"
+        },
         source: source_name(event.source),
         level: level_name(event.level),
         code: event.code,

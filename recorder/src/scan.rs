@@ -131,6 +131,9 @@ pub struct Scan {
     pub unknown_channel_messages: u64,
     /// Message count the summary's statistics record claims, if present.
     pub summary_message_count: Option<u64>,
+    /// Chunks, chunk indexes, statistics and schemas as a seeking viewer
+    /// sees them.
+    pub structure: crate::structure::Structure,
 }
 
 impl Scan {
@@ -216,6 +219,7 @@ pub fn scan_bytes_visiting(bytes: &[u8], mut visit: impl FnMut(&Scan, &Record<'_
     if scan.error.is_none() && !scan.saw_footer {
         scan.error = Some("the file ends before the footer".to_string());
     }
+    scan.structure = crate::structure::read_structure(bytes);
     scan
 }
 

@@ -44,6 +44,8 @@ pub fn verify(scan: &Scan) -> Verdict {
             ));
         }
     }
+    problems.extend(crate::structure::chunk_problems(&scan.structure));
+    problems.extend(crate::structure::schema_problems(&scan.structure));
     for channel in scan.channels.values() {
         if channel.schema_name.is_empty() {
             problems.push(format!("{}: no schema", channel.topic));

@@ -13,6 +13,15 @@
 //!   at most the messages received in the last `flush_interval` (plus the
 //!   time the loop takes to notice, one wake-up).
 //!
+//! No chunk is ever empty: Foxglove Studio 1.48 refuses a file with a chunk
+//! that has no messages, and newer readers take such a chunk's zero start
+//! time as the file's start (1970). The mcap crate writes schema and channel
+//! records into the current chunk, so the channels are registered together
+//! with the first message ([`RecordingWriter::write`]), and metadata and
+//! attachments written before it (the `run` record, the scenario) land
+//! outside any chunk. Every chunk therefore holds at least one message and
+//! its index carries the real first and last `log_time` of its messages.
+//!
 //! [`RecordingWriter::finish`] (normal stop, SIGINT, SIGTERM) writes the
 //! summary section (schemas, channels, statistics, chunk, metadata and
 //! attachment indexes) and the footer, which makes the file seekable and
@@ -138,7 +147,8 @@ pub struct WriteCounts {
 /// The MCAP file of a run, open for writing.
 pub struct RecordingWriter {
     mcap: mcap::Writer<BufWriter<File>>,
-    channel_ids: [u16; Topic::ALL.len()],
+    /// Channel ids, once registered (with the first message).
+    channel_ids: Option<[u16; Topic::ALL.len()]>,
     flush_interval: Duration,
     last_flush: Instant,
     counts: WriteCounts,
@@ -146,9 +156,9 @@ pub struct RecordingWriter {
 }
 
 impl RecordingWriter {
-    /// Creates (or truncates) `path`, writes the header and every channel
-    /// with its schema, and flushes them, so that an unwritable path or a
-    /// full disk fails here, at start.
+    /// Creates (or truncates) `path`, writes the header and flushes it, so
+    /// that an unwritable path fails here, at start. The channels and their
+    /// schemas follow with the first message (see the module docs).
     pub fn create(path: &Path, settings: WriterSettings) -> Result<Self, RecordingOpenError> {
         settings.validate()?;
         let file = File::create(path).map_err(|source| RecordingOpenError::Create {
@@ -172,24 +182,12 @@ impl RecordingWriter {
             .library(concat!("minmax-mpc-recorder-", env!("CARGO_PKG_VERSION")));
         let mut mcap =
             mcap::Writer::with_options(BufWriter::new(file), options).map_err(start_error)?;
-        let mut channel_ids = [0u16; Topic::ALL.len()];
-        let no_metadata = BTreeMap::new();
-        for topic in Topic::ALL {
-            let schema_id = mcap
-                .add_schema(
-                    topic.schema_name(),
-                    SCHEMA_ENCODING,
-                    topic.schema().as_bytes(),
-                )
-                .map_err(start_error)?;
-            channel_ids[topic.index()] = mcap
-                .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)
-                .map_err(start_error)?;
-        }
+        // No chunk is open yet, so this writes the header out without
+        // creating an (empty) chunk.
         mcap.flush().map_err(start_error)?;
         Ok(Self {
             mcap,
-            channel_ids,
+            channel_ids: None,
             flush_interval: settings.flush_interval(),
             last_flush: Instant::now(),
             counts: WriteCounts::default(),
@@ -202,9 +200,37 @@ impl RecordingWriter {
         &self.path
     }
 
+    /// Registers every channel with its schema (in the chunk that the
+    /// first message opens), so each one is in the file even if no message
+    /// ever arrives on it.
+    fn channel_ids(&mut self) -> Result<[u16; Topic::ALL.len()], RecordingWriteError> {
+        if let Some(ids) = self.channel_ids {
+            return Ok(ids);
+        }
+        let mut ids = [0u16; Topic::ALL.len()];
+        let no_metadata = BTreeMap::new();
+        for topic in Topic::ALL {
+            let schema_id = self.mcap.add_schema(
+                topic.schema_name(),
+                SCHEMA_ENCODING,
+                topic.schema().as_bytes(),
+            )?;
+            ids[topic.index()] =
+                self.mcap
+                    .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
+        }
+        self.channel_ids = Some(ids);
+        Ok(ids)
+    }
+
+    /// Whether any message has been written.
+    pub fn has_messages(&self) -> bool {
+        self.channel_ids.is_some()
+    }
+
     /// Appends one message. `sequence` is the sample's own sequence number
-    /// (truncated to MCAP's 32 bits), `log_time_ns` when the recorder
-    /// received it and `publish_time_ns` the sample's own time, both in ns.
+    /// (truncated to MCAP's 32 bits); `log_time_ns` and `publish_time_ns`
+    /// are Unix ns (see [`crate::recording`] for what each carries).
     pub fn write(
         &mut self,
         topic: Topic,
@@ -213,8 +239,9 @@ impl RecordingWriter {
         publish_time_ns: u64,
         data: &[u8],
     ) -> Result<(), RecordingWriteError> {
+        let channel_id = self.channel_ids()?[topic.index()];
         let header = MessageHeader {
-            channel_id: self.channel_ids[topic.index()],
+            channel_id,
             // MCAP sequence numbers are 32 bits; `verify` compares them
             // modulo 2³², so a run longer than 2³² samples still checks.
             sequence: sequence as u32,
@@ -258,7 +285,8 @@ impl RecordingWriter {
         Ok(())
     }
 
-    /// Closes the current chunk and writes everything buffered to the file.
+    /// Closes the current chunk (if one is open: a flush with nothing new
+    /// writes no chunk) and writes everything buffered to the file.
     pub fn flush(&mut self, now: Instant) -> Result<(), RecordingWriteError> {
         self.mcap.flush()?;
         self.last_flush = now;

@@ -164,6 +164,8 @@ fn verify_reports_gaps_duplicates_and_times_that_go_back() {
     let path = temp_path("ordering");
     let mut writer = RecordingWriter::create(&path, WriterSettings::DEFAULT).expect("create");
     let data = b"{}";
+    // Unix times (a chunk starting before 2000 is a problem of its own).
+    const T0: u64 = 1_700_000_000_000_000_000;
     for (seq, log, publish) in [
         (0, 10, 0),
         (1, 20, 1),
@@ -173,7 +175,7 @@ fn verify_reports_gaps_duplicates_and_times_that_go_back() {
         (6, 50, 1),
     ] {
         writer
-            .write(Topic::State, seq, log, publish, data)
+            .write(Topic::State, seq, T0 + log, T0 + publish, data)
             .expect("write");
     }
     writer.finish().expect("finish");

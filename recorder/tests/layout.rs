@@ -1,9 +1,9 @@
 //! `docs/foxglove-layout.json` only refers to what the recorder writes:
-//! every plotted `/topic.field` is a topic with that field in its schema,
-//! the 3D panel follows the robot frame and shows the scene topics, and the
-//! Log panel reads the `foxglove.Log` topic.
+//! every plotted `/topic.field` (or `/topic.array[i]`) is a topic with that
+//! field in its schema, the 3D panel is world-fixed and shows the scene
+//! topics, and the Log panel reads the `foxglove.Log` topic.
 
-use recorder::topics::{Topic, ROBOT_FRAME};
+use recorder::topics::{Topic, WORLD_FRAME};
 use serde_json::Value;
 
 fn layout() -> Value {
@@ -12,9 +12,22 @@ fn layout() -> Value {
     serde_json::from_str(&text).expect("layout is JSON")
 }
 
+/// A plot path's field: `name` (a number) or `name[i]` (an item of a
+/// number array; Foxglove's message-path syntax).
 fn schema_has_field(topic: Topic, field: &str) -> bool {
     let schema: Value = serde_json::from_str(topic.schema()).expect("schema");
-    schema["properties"].get(field).is_some()
+    match field.split_once('[') {
+        None => {
+            let t = &schema["properties"][field]["type"];
+            t == "number" || t == "integer"
+        }
+        Some((name, index)) => {
+            let property = &schema["properties"][name];
+            index.trim_end_matches(']').parse::<usize>().is_ok()
+                && property["type"] == "array"
+                && property["items"]["type"] == "number"
+        }
+    }
 }
 
 #[test]
@@ -54,7 +67,7 @@ fn every_plotted_path_is_a_recorded_field() {
 }
 
 #[test]
-fn the_3d_panel_follows_the_robot_and_the_log_panel_reads_foxglove_logs() {
+fn the_3d_panel_is_world_fixed_and_the_log_panel_reads_foxglove_logs() {
     let layout = layout();
     let configs = layout["configById"].as_object().expect("configById");
     let three_d = configs
@@ -62,8 +75,9 @@ fn the_3d_panel_follows_the_robot_and_the_log_panel_reads_foxglove_logs() {
         .find(|(id, _)| id.starts_with("3D!"))
         .map(|(_, c)| c)
         .expect("a 3D panel");
-    assert_eq!(three_d["followTf"], ROBOT_FRAME);
-    assert_eq!(three_d["followMode"], "follow-position");
+    // World-fixed: the display frame is the root frame, so no follow mode
+    // can rotate the picture by the robot's first heading.
+    assert_eq!(three_d["followTf"], WORLD_FRAME);
     for topic in three_d["topics"].as_object().expect("topics").keys() {
         let topic = Topic::from_name(topic).expect("recorded topic");
         assert_eq!(topic.schema_name(), "foxglove.SceneUpdate");

@@ -66,12 +66,14 @@ fn every_state_and_command_appears_once_in_order_with_continuous_sequences() {
             "publish_time sorted"
         );
     }
-    // publish_time is the sample's own t_k.
+    // publish_time is the run's start instant plus the sample's own t_k.
+    let start = by_topic[Topic::State.name()][0].2;
+    assert!(start > 1_600_000_000_000_000_000, "a Unix time, not 1970");
     for (k, message) in by_topic[Topic::State.name()].iter().enumerate() {
         let json: serde_json::Value = serde_json::from_slice(&message.3).expect("json");
         assert_eq!(json["sequence"], k as u64);
         let t = k as f64 * DELTA;
-        assert_eq!(message.2, (t * 1e9).round() as u64);
+        assert_eq!(message.2 - start, (t * 1e9).round() as u64);
         assert!((json["t"].as_f64().expect("t") - t).abs() < 1e-12);
     }
     let verdict = verify(&scan_file(&path).expect("scan"));
@@ -155,6 +157,18 @@ fn transform_follows_the_state_and_prediction_is_a_line_through_the_predicted_st
         assert_eq!(p["x"], s["x"]);
         assert_eq!(p["y"], s["y"]);
     }
-    assert_eq!(diagnostics["lambda"].as_array().map(Vec::len), Some(2));
+    // Λ: flat, N_c = 2 intervals x 2 controls x (1 + 3) coefficients.
+    let lambda = diagnostics["lambda"].as_array().expect("lambda");
+    assert_eq!(lambda.len(), 16);
+    assert_eq!(
+        (
+            &diagnostics["lambda_intervals"],
+            &diagnostics["lambda_rows"],
+            &diagnostics["lambda_row_len"]
+        ),
+        (&2.into(), &2.into(), &4.into())
+    );
+    // lambda[(i * rows + j) * row_len + c] is the payload's flat entry.
+    assert_eq!(lambda[(2 + 1) * 4 + 2], 14.0 * 0.1);
     assert_eq!(diagnostics["value_at_start"], 1.0);
 }

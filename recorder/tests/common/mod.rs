@@ -8,6 +8,7 @@ use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth,
     StateSample, STATE_CAPACITY,
 };
+use shared::scenario::ClockMode;
 use shared::unicycle::UnicycleParams;
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
@@ -107,7 +108,13 @@ pub fn feed(recording: &mut Recording, n: u64, delta: f64) {
 /// A recording of the default parameters at `path`.
 pub fn start(path: &Path, settings: WriterSettings) -> Recording {
     let writer = RecordingWriter::create(path, settings).expect("create");
-    Recording::start(writer, UnicycleParams::default(), RecorderClock::new()).expect("start")
+    Recording::start(
+        writer,
+        UnicycleParams::default(),
+        RecorderClock::new(),
+        ClockMode::Realtime,
+    )
+    .expect("start")
 }
 
 /// Runs `validate_mcap.py` on `path` with the project venv's Python and
