@@ -80,6 +80,50 @@ impl std::fmt::Display for OrderIssue {
     }
 }
 
+/// A break in a channel's sequence numbers (gap, duplicate, going back),
+/// with what `verify` needs to tell a defect from a documented event.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Discontinuity {
+    /// The break.
+    pub issue: OrderIssue,
+    /// `log_time` of the message after the break, ns.
+    pub log_time: u64,
+    /// `/plant/state` only: the plant's overrun count before and after.
+    pub overruns: Option<(u64, u64)>,
+}
+
+/// Sequence breaks kept per channel (beyond this the count is still exact
+/// in `issue_count`).
+pub const MAX_DISCONTINUITIES: usize = 100_000;
+
+/// What the run's own messages say about breaks in sequences: the events
+/// and notices `verify` accepts as explanations.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunNote {
+    /// A peer process appeared (started or restarted): `peer_appeared` on
+    /// `/events`, or the recorder's own notice on `/log`.
+    PeerAppeared {
+        /// Its role (`plant`, `controller`, …).
+        role: String,
+        /// `log_time` of the note, ns.
+        log_time: u64,
+    },
+    /// The plant missed a sampling instant (`deadline_overrun`).
+    Overrun {
+        /// `k` the event refers to, if any.
+        sequence: Option<u64>,
+    },
+    /// The controller rejected a sample (`sample_*` and `policy_failed`
+    /// events).
+    Rejected {
+        /// `k` of the rejected sample.
+        sequence: u64,
+    },
+    /// The controller's own count of samples it skipped because a newer
+    /// one was waiting (from its `stopping` event).
+    ControllerSkipped(u64),
+}
+
 /// What one channel holds.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ChannelScan {
@@ -101,7 +145,12 @@ pub struct ChannelScan {
     pub issues: Vec<OrderIssue>,
     /// Ordering problems in total.
     pub issue_count: u64,
+    /// Every sequence break (up to [`MAX_DISCONTINUITIES`]).
+    pub discontinuities: Vec<Discontinuity>,
+    /// Sequence numbers of the messages (`/plant/state` only).
+    pub sequences: Vec<u32>,
     last_publish_time: u64,
+    last_overruns: Option<u64>,
 }
 
 /// Ordering problems kept per channel (the count is always exact).
@@ -134,6 +183,10 @@ pub struct Scan {
     /// Chunks, chunk indexes, statistics and schemas as a seeking viewer
     /// sees them.
     pub structure: crate::structure::Structure,
+    /// Events and notices that explain sequence breaks.
+    pub notes: Vec<RunNote>,
+    /// Some state sample carried the LOCKSTEP flag.
+    pub lockstep: bool,
 }
 
 impl Scan {
@@ -239,8 +292,24 @@ fn on_record(scan: &mut Scan, schemas: &mut BTreeMap<u16, (String, String)>, rec
                 ..ChannelScan::default()
             });
         }
-        Record::Message { header, .. } => match scan.channels.get_mut(&header.channel_id) {
-            Some(channel) => on_message(channel, &header),
+        Record::Message { header, data } => match scan.channels.get_mut(&header.channel_id) {
+            Some(channel) => {
+                let topic = Topic::from_name(&channel.topic);
+                let overruns = match topic {
+                    Some(Topic::State) => {
+                        let fields = serde_json::from_slice::<StateNote>(&data).ok();
+                        scan.lockstep |= fields.as_ref().is_some_and(|f| f.lockstep);
+                        fields.map(|f| f.overruns)
+                    }
+                    _ => None,
+                };
+                on_message(channel, &header, overruns);
+                match topic {
+                    Some(Topic::Events) => scan.notes.extend(event_note(&data, header.log_time)),
+                    Some(Topic::Log) => scan.notes.extend(log_note(&data, header.log_time)),
+                    _ => {}
+                }
+            }
             None => scan.unknown_channel_messages += 1,
         },
         Record::ChunkIndex(_) => scan.chunks += 1,
@@ -258,7 +327,95 @@ fn on_record(scan: &mut Scan, schemas: &mut BTreeMap<u16, (String, String)>, rec
     }
 }
 
-fn on_message(channel: &mut ChannelScan, header: &mcap::records::MessageHeader) {
+/// The fields of `/plant/state` that explain breaks.
+#[derive(serde::Deserialize)]
+struct StateNote {
+    #[serde(default)]
+    overruns: u64,
+    #[serde(default)]
+    lockstep: bool,
+}
+
+/// The fields of `/events` that explain breaks.
+#[derive(serde::Deserialize)]
+struct EventNote {
+    #[serde(default)]
+    sequence: Option<u64>,
+    #[serde(default)]
+    source: String,
+    #[serde(default)]
+    code_name: String,
+    #[serde(default)]
+    text: String,
+}
+
+/// The role in a liveness text "peer <role> (pid N) appeared".
+fn appeared_role(text: &str) -> Option<String> {
+    let rest = text.split("peer ").nth(1)?;
+    if !text.contains(") appeared") {
+        return None;
+    }
+    rest.split_whitespace().next().map(str::to_string)
+}
+
+fn event_note(data: &[u8], log_time: u64) -> Option<RunNote> {
+    let event: EventNote = serde_json::from_slice(data).ok()?;
+    match event.code_name.as_str() {
+        "peer_appeared" => Some(RunNote::PeerAppeared {
+            role: appeared_role(&event.text)?,
+            log_time,
+        }),
+        "deadline_overrun" => Some(RunNote::Overrun {
+            sequence: event.sequence,
+        }),
+        "sample_not_finite"
+        | "sample_outside_x"
+        | "sample_out_of_order"
+        | "sample_repeated"
+        | "sample_wrong_dimension"
+        | "policy_failed"
+            if event.source == "controller" =>
+        {
+            Some(RunNote::Rejected {
+                sequence: event.sequence?,
+            })
+        }
+        "stopping" if event.source == "controller" => {
+            // "controller stopping: D decided, R rejected, S skipped"
+            let words: Vec<&str> = event.text.split_whitespace().collect();
+            let at = words.iter().position(|w| w.starts_with("skipped"))?;
+            let count = words.get(at.checked_sub(1)?)?.parse().ok()?;
+            Some(RunNote::ControllerSkipped(count))
+        }
+        _ => None,
+    }
+}
+
+/// The fields of `/log` that explain breaks.
+#[derive(serde::Deserialize)]
+struct LogNote {
+    #[serde(default)]
+    message: String,
+}
+
+fn log_note(data: &[u8], log_time: u64) -> Option<RunNote> {
+    let log: LogNote = serde_json::from_slice(data).ok()?;
+    // The recorder's own liveness notices are on /log only; an event's
+    // /log copy starts with its code name and is counted from /events.
+    if log.message.starts_with("peer_appeared") {
+        return None;
+    }
+    Some(RunNote::PeerAppeared {
+        role: appeared_role(&log.message)?,
+        log_time,
+    })
+}
+
+fn on_message(
+    channel: &mut ChannelScan,
+    header: &mcap::records::MessageHeader,
+    overruns: Option<u64>,
+) {
     let seq = header.sequence;
     let mut issue = None;
     if let (Some((_, last_seq)), Some((_, last_log))) =
@@ -285,9 +442,24 @@ fn on_message(channel: &mut ChannelScan, header: &mcap::records::MessageHeader) 
     }
     if let Some(issue) = issue {
         channel.issue_count += 1;
+        let is_break = matches!(
+            issue,
+            OrderIssue::Gap { .. } | OrderIssue::Duplicate(_) | OrderIssue::Backwards { .. }
+        );
+        if is_break && channel.discontinuities.len() < MAX_DISCONTINUITIES {
+            channel.discontinuities.push(Discontinuity {
+                issue: issue.clone(),
+                log_time: header.log_time,
+                overruns: channel.last_overruns.zip(overruns),
+            });
+        }
         if channel.issues.len() < MAX_ISSUES {
             channel.issues.push(issue);
         }
+    }
+    if overruns.is_some() {
+        channel.last_overruns = overruns;
+        channel.sequences.push(seq);
     }
     channel.messages += 1;
     channel.sequence_range = Some(match channel.sequence_range {

@@ -1,15 +1,45 @@
 //! `recorder verify FILE`: passes only a recording that is complete, has
-//! valid CRCs, and on every channel has continuous sequence numbers (no gap,
-//! no duplicate) with times that never go back.
+//! valid CRCs, that a seeking viewer can open (no empty chunk, chunk and
+//! index times that are those of their messages, statistics that span the
+//! run, schemas Foxglove's JSON Schema reader accepts; see
+//! [`crate::structure`]), and on every channel has continuous sequence
+//! numbers with times that never go back — except where the run itself
+//! explains a break:
+//!
+//! * a gap on the plant's channels (`/plant/state`, `/tf`, `/scene/cone`,
+//!   `/plant/ground_truth`) over which the plant's `overruns` count rose,
+//!   or that a `deadline_overrun` event names;
+//! * a gap in the samples the controller answered (`/controller/diagnostics`,
+//!   `/scene/prediction`) where each missing `k` was rejected by the
+//!   controller (a `sample_*` event naming it), was itself missing from
+//!   the plant for an explained reason, or — in a realtime run only — was
+//!   recorded from the plant and superseded by a newer sample before the
+//!   controller decided (at most as many as the controller's `stopping`
+//!   event says it skipped);
+//! * a restart: sequence numbers going back or repeating on the plant's
+//!   channels within [`RESTART_WINDOW_NS`] of a `peer_appeared` of the
+//!   plant, on the controller's within that window of one of the
+//!   controller (or, for answered samples, of the plant).
+//!
+//! Explained breaks are listed as notes, not problems.
 
-use crate::scan::Scan;
+use crate::scan::{ChannelScan, Discontinuity, OrderIssue, RunNote, Scan};
+use crate::topics::Topic;
 use std::fmt::Write;
+
+/// How far (in `log_time`) a `peer_appeared` may be from the restart it
+/// explains: liveness is polled, so the note can come a little after the
+/// first samples of the new process, or (the controller checks at once)
+/// just before them.
+pub const RESTART_WINDOW_NS: u64 = 5_000_000_000;
 
 /// The verdict on a scanned recording.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Verdict {
     /// One line per problem; empty means the file passed.
     pub problems: Vec<String>,
+    /// Sequence breaks the run's own events explain, one line each.
+    pub explained: Vec<String>,
 }
 
 impl Verdict {
@@ -46,14 +76,39 @@ pub fn verify(scan: &Scan) -> Verdict {
     }
     problems.extend(crate::structure::chunk_problems(&scan.structure));
     problems.extend(crate::structure::schema_problems(&scan.structure));
+    let mut explained = Vec::new();
+    let explainer = Explainer::new(scan);
     for channel in scan.channels.values() {
         if channel.schema_name.is_empty() {
             problems.push(format!("{}: no schema", channel.topic));
         }
+        let mut listed = 0u64;
         for issue in &channel.issues {
-            problems.push(format!("{}: {issue}", channel.topic));
+            if matches!(
+                issue,
+                OrderIssue::LogTimeBackwards { .. } | OrderIssue::PublishTimeBackwards { .. }
+            ) {
+                problems.push(format!("{}: {issue}", channel.topic));
+                listed += 1;
+            }
         }
-        let unlisted = channel.issue_count - channel.issues.len() as u64;
+        for (n, break_) in channel.discontinuities.iter().enumerate() {
+            match explainer.explain(channel, break_) {
+                Some(why) => explained.push(format!("{}: {} ({why})", channel.topic, break_.issue)),
+                None if n < crate::scan::MAX_ISSUES => {
+                    problems.push(format!("{}: {}", channel.topic, break_.issue))
+                }
+                None => {}
+            }
+            listed += 1;
+        }
+        let breaks_unexplained = channel
+            .discontinuities
+            .iter()
+            .filter(|b| explainer.explain(channel, b).is_none())
+            .count() as u64;
+        let unlisted = channel.issue_count.saturating_sub(listed)
+            + breaks_unexplained.saturating_sub(crate::scan::MAX_ISSUES as u64);
         if unlisted > 0 {
             problems.push(format!(
                 "{}: {unlisted} more ordering problems",
@@ -61,16 +116,193 @@ pub fn verify(scan: &Scan) -> Verdict {
             ));
         }
     }
-    Verdict { problems }
+    if let Some(reported) = explainer.controller_skipped {
+        let superseded = explained.iter().filter(|e| e.contains(SUPERSEDED)).count();
+        let skipped: u64 = explainer.superseded_count(scan);
+        if skipped > reported {
+            problems.push(format!(
+                "the controller says it skipped {reported} samples, {skipped} answered samples are missing as superseded ({superseded} gaps)"
+            ));
+        }
+    }
+    Verdict {
+        problems,
+        explained,
+    }
+}
+
+const SUPERSEDED: &str = "superseded by a newer sample in a realtime run";
+
+/// Tells a documented event from a defect (see the module docs).
+struct Explainer<'a> {
+    appeared: Vec<(&'a str, u64)>,
+    overrun_sequences: Vec<u64>,
+    rejected: std::collections::BTreeSet<u64>,
+    controller_skipped: Option<u64>,
+    state: Option<&'a ChannelScan>,
+    lockstep: bool,
+}
+
+impl<'a> Explainer<'a> {
+    fn new(scan: &'a Scan) -> Self {
+        let mut explainer = Self {
+            appeared: Vec::new(),
+            overrun_sequences: Vec::new(),
+            rejected: Default::default(),
+            controller_skipped: None,
+            state: scan
+                .channels
+                .values()
+                .find(|c| c.topic == Topic::State.name()),
+            lockstep: scan.lockstep,
+        };
+        for note in &scan.notes {
+            match note {
+                RunNote::PeerAppeared { role, log_time } => {
+                    explainer.appeared.push((role.as_str(), *log_time))
+                }
+                RunNote::Overrun { sequence } => explainer.overrun_sequences.extend(*sequence),
+                RunNote::Rejected { sequence } => {
+                    explainer.rejected.insert(*sequence);
+                }
+                RunNote::ControllerSkipped(n) => {
+                    *explainer.controller_skipped.get_or_insert(0) += n
+                }
+            }
+        }
+        explainer
+    }
+
+    fn appeared_near(&self, roles: &[&str], log_time: u64) -> Option<String> {
+        self.appeared
+            .iter()
+            .find(|(role, at)| roles.contains(role) && at.abs_diff(log_time) <= RESTART_WINDOW_NS)
+            .map(|(role, _)| format!("restart: peer_appeared of the {role}"))
+    }
+
+    /// Why the plant's gap `expected..got` on `/plant/state` is fine.
+    fn state_gap(&self, expected: u32, got: u32) -> Option<String> {
+        let state = self.state?;
+        let break_ = state.discontinuities.iter().find(|b| {
+            matches!(b.issue, OrderIssue::Gap { expected: e, got: g } if e == expected && g == got)
+        })?;
+        if break_
+            .overruns
+            .is_some_and(|(before, after)| after > before)
+        {
+            return Some("the plant's overrun count rose".to_string());
+        }
+        let range = u64::from(expected).saturating_sub(1)..=u64::from(got);
+        self.overrun_sequences
+            .iter()
+            .any(|k| range.contains(k))
+            .then(|| "a deadline_overrun event names it".to_string())
+    }
+
+    /// Whether the plant's state sample `k` is in the file.
+    fn state_recorded(&self, k: u32) -> bool {
+        self.state.is_some_and(|s| s.sequences.contains(&k))
+    }
+
+    /// Whether sample `k` is missing from `/plant/state` for an explained
+    /// reason.
+    fn state_missing_explained(&self, k: u32) -> bool {
+        self.state.is_some_and(|s| {
+            s.discontinuities.iter().any(|b| match b.issue {
+                OrderIssue::Gap { expected, got } => {
+                    (expected..got).contains(&k) && self.state_gap(expected, got).is_some()
+                }
+                _ => false,
+            })
+        })
+    }
+
+    fn explain(&self, channel: &ChannelScan, break_: &Discontinuity) -> Option<String> {
+        let topic = Topic::from_name(&channel.topic)?;
+        let restart = matches!(
+            break_.issue,
+            OrderIssue::Duplicate(_) | OrderIssue::Backwards { .. }
+        );
+        match topic {
+            Topic::State | Topic::Transform | Topic::Cone | Topic::GroundTruth => {
+                if restart {
+                    return self.appeared_near(&["plant"], break_.log_time);
+                }
+                let OrderIssue::Gap { expected, got } = break_.issue else {
+                    return None;
+                };
+                if topic == Topic::State {
+                    return self.state_gap(expected, got);
+                }
+                (expected..got)
+                    .all(|k| self.state_missing_explained(k))
+                    .then(|| "the plant's own gap, explained".to_string())
+            }
+            Topic::Diagnostics | Topic::Prediction => {
+                if restart {
+                    return self.appeared_near(&["plant", "controller"], break_.log_time);
+                }
+                let OrderIssue::Gap { expected, got } = break_.issue else {
+                    return None;
+                };
+                let mut superseded = false;
+                for k in expected..got {
+                    if self.rejected.contains(&u64::from(k)) || self.state_missing_explained(k) {
+                        continue;
+                    }
+                    if !self.lockstep && self.state_recorded(k) {
+                        superseded = true;
+                        continue;
+                    }
+                    return None;
+                }
+                Some(if superseded {
+                    SUPERSEDED.to_string()
+                } else {
+                    "rejected by the controller or missing from the plant".to_string()
+                })
+            }
+            Topic::Command if restart => self.appeared_near(&["controller"], break_.log_time),
+            _ => None,
+        }
+    }
+
+    /// Answered samples missing as superseded, on `/controller/diagnostics`.
+    fn superseded_count(&self, scan: &Scan) -> u64 {
+        let Some(diagnostics) = scan
+            .channels
+            .values()
+            .find(|c| c.topic == Topic::Diagnostics.name())
+        else {
+            return 0;
+        };
+        let mut count = 0;
+        for break_ in &diagnostics.discontinuities {
+            if let OrderIssue::Gap { expected, got } = break_.issue {
+                count += (expected..got)
+                    .filter(|&k| {
+                        !self.rejected.contains(&u64::from(k))
+                            && !self.state_missing_explained(k)
+                            && self.state_recorded(k)
+                    })
+                    .count() as u64;
+            }
+        }
+        count
+    }
 }
 
 /// The text `recorder verify` prints.
 pub fn report(path: &str, scan: &Scan, verdict: &Verdict) -> String {
     let mut out = String::new();
     if verdict.passed() {
+        let breaks = match verdict.explained.len() {
+            0 => "sequences continuous".to_string(),
+            n => format!("sequences continuous but for {n} breaks the run's events explain"),
+        };
         let _ = writeln!(
             out,
-            "{path}: OK ({} messages on {} channels, complete, CRCs valid, sequences continuous)",
+            "{path}: OK ({} messages on {} channels, complete, CRCs valid, chunks and schemas viewable, {breaks})",
             scan.messages(),
             scan.channels.len()
         );
@@ -79,6 +311,9 @@ pub fn report(path: &str, scan: &Scan, verdict: &Verdict) -> String {
         for problem in &verdict.problems {
             let _ = writeln!(out, "  {problem}");
         }
+    }
+    for note in &verdict.explained {
+        let _ = writeln!(out, "  explained: {note}");
     }
     out
 }
