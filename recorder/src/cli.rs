@@ -40,8 +40,10 @@ pub enum RecorderCommand {
         /// The MCAP file.
         file: PathBuf,
     },
-    /// Exit non-zero if a recording is incomplete, has a bad CRC, a gap or
-    /// duplicate in a sequence, or times that go back.
+    /// Exit non-zero if a recording is incomplete, has a bad CRC, a chunk or
+    /// schema a viewer cannot use (empty chunk, wrong chunk times, a JSON
+    /// Schema Foxglove rejects), times that go back, or a sequence gap,
+    /// duplicate or restart that the run's own events do not explain.
     Verify {
         /// The MCAP file.
         file: PathBuf,

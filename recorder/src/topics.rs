@@ -14,8 +14,11 @@
 //!   Log panels work without any set-up; their schemas are Foxglove's
 //!   published ones, vendored unchanged in `recorder/schemas/foxglove/`.
 //!
-//! All channels are registered when the file is created, so each one has its
-//! schema in the file even if no message ever arrives on it.
+//! All channels are registered together, with the first message (see
+//! [`crate::writer`] for why not earlier), so each one has its schema in the
+//! file even if no message ever arrives on it. Every schema of ours follows
+//! Foxglove's JSON Schema rules (one `type` per field, no arrays of arrays;
+//! checked by `recorder verify` and [`crate::structure`]'s tests).
 
 /// MCAP message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "json";

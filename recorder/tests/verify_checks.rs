@@ -343,3 +343,46 @@ fn a_controller_restart_is_explained_only_by_the_controller_appearing() {
         );
     }
 }
+
+#[test]
+fn more_superseded_samples_than_the_controller_says_it_skipped_fail() {
+    for reported in [3, 2] {
+        let path = temp_path(&format!("skipped_count_{reported}"));
+        let mut recording = start(&path, ClockMode::Realtime);
+        for k in 0..20 {
+            interval(
+                &mut recording,
+                k,
+                ClockMode::Realtime,
+                0,
+                !(7..10).contains(&k),
+            );
+        }
+        let stopping = Event::new(
+            EventSource::Controller,
+            EventLevel::Info,
+            EventCode::Stopping,
+            f64::NAN,
+            u64::MAX,
+            &format!("controller stopping: 17 decided, 0 rejected, {reported} skipped"),
+        );
+        recording
+            .on_event(&stopping, Instant::now())
+            .expect("event");
+        recording.finish().expect("finish");
+        let verdict = verdict(&path);
+        assert_eq!(
+            verdict.passed(),
+            reported == 3,
+            "{reported}: {:?}",
+            verdict.problems
+        );
+        if reported == 2 {
+            assert!(
+                has(&verdict, "the controller says it skipped 2 samples, 3"),
+                "{:?}",
+                verdict.problems
+            );
+        }
+    }
+}
