@@ -40,8 +40,10 @@ pub enum RecorderCommand {
         /// The MCAP file.
         file: PathBuf,
     },
-    /// Exit non-zero if a recording is incomplete, has a bad CRC, a gap or
-    /// duplicate in a sequence, or times that go back.
+    /// Exit non-zero if a recording is incomplete, has a bad CRC, a chunk or
+    /// schema a viewer cannot use (empty chunk, wrong chunk times, a JSON
+    /// Schema Foxglove rejects), times that go back, or a sequence gap,
+    /// duplicate or restart that the run's own events do not explain.
     Verify {
         /// The MCAP file.
         file: PathBuf,
@@ -159,7 +161,7 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
         }
         Err(error) => return Err(error.into()),
     };
-    let mut recording = Recording::start(writer, scenario.params(), clock)?;
+    let mut recording = Recording::start(writer, scenario.params(), clock, scenario.mode)?;
     let started_ns = clock.unix_ns(Instant::now());
     let writer = recording.writer_mut();
     let mut run_metadata =
