@@ -5,21 +5,16 @@
 //! scenario's clock mode. Exit code: 0 Θ reached, 3 time limit or stopped
 //! by a signal, 4 left X, 2 bad input, 1 failure.
 
-use crate::process::{lockstep, realtime, Plant, PlantPorts, PlantSettings};
+pub use crate::runtime::FINAL_LINGER;
+use crate::runtime::{run_plant, RunOptions};
 use crate::simulator::Simulator;
-use crate::stats::Outcome;
 use anyhow::Context;
 use clap::Args;
-use shared::contract::liveness::Liveness;
-use shared::contract::ports::create_run_node;
 use shared::contract::ServiceNames;
 use shared::scenario::{BadInput, ClockMode, Scenario};
 use shared::unicycle::Unicycle;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// How long the plant keeps its ports open after the final sample.
-pub const FINAL_LINGER: std::time::Duration = std::time::Duration::from_millis(300);
 
 /// Command-line arguments of the `plant` process.
 #[derive(Debug, Clone, Args)]
@@ -63,46 +58,19 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
     let disturbance = scenario
         .disturbance_spec()
         .map_err(|e| BadInput(e.to_string()))?;
-    let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
+    ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
     let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
-    let delta = model.params().delta;
-
-    let node = create_run_node(&scenario.run_id, "plant")?;
-    let ports = PlantPorts::open(&node, &names).context("opening the plant's services")?;
-    let settings = PlantSettings {
-        max_steps: (scenario.t_max / delta).ceil() as u64,
-        watchdog_timeout_s: scenario.watchdog_timeout_s(),
+    let options = RunOptions {
         raw_latencies: args.stats_raw,
         ignore_target: args.ignore_target,
+        linger: FINAL_LINGER,
     };
-    let lockstep = scenario.mode == ClockMode::Lockstep;
-    let mut plant = Plant::new(
-        &node,
-        ports,
-        Simulator::new(model, disturbance, x0),
-        settings,
-        lockstep,
-        Liveness::new(&node, &scenario.run_id),
-    );
-    plant.event(
-        shared::contract::EventLevel::Info,
-        shared::contract::EventCode::Started,
-        &format!("plant started ({:?}, δ = {delta:.6} s)", scenario.mode),
-    );
-    if lockstep {
-        lockstep::run(&mut plant)?;
-    } else {
-        realtime::run(&mut plant)?;
-    }
-    let stats = plant.finish(FINAL_LINGER);
+    let stats = run_plant(&scenario, Simulator::new(model, disturbance, x0), &options)
+        .context("running the plant")?;
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats)?;
         std::fs::write(path, text)
             .with_context(|| format!("writing the plant statistics to {}", path.display()))?;
     }
-    Ok(ExitCode::from(match stats.outcome {
-        Outcome::Reached => 0,
-        Outcome::LeftX => 4,
-        Outcome::TimeLimit | Outcome::Interrupted => 3,
-    }))
+    Ok(ExitCode::from(stats.outcome.exit_code()))
 }

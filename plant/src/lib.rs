@@ -1,15 +1,21 @@
-//! The plant: the simulated unicycle and the `plant` process around it.
+//! The plant: the plant runtime, the simulated unicycle as its driver, and
+//! the `plant` process.
 //!
-//! [`simulator`] integrates the model under CLSS sampling and is shared by the
-//! single-process `sim` and the `plant` process. [`process`] puts it behind
-//! the contract's services in realtime or lockstep mode; [`watchdog`] and
-//! [`command_check`] are the pure safety rules it applies to every command;
-//! [`stats`] is what it reports; [`cli`] is the process entry point.
+//! [`runtime`] is the safety-critical part every plant shares — watchdog,
+//! command checks, the realtime or lockstep clock, liveness, statistics and
+//! events — behind a small driver interface ([`runtime::PlantDriver`]: read
+//! the state, apply a control for an interval, stop), so a robot's driver
+//! can live in its own crate (`examples/udp_robot`). [`simulator`]
+//! integrates the model under CLSS sampling; it is shared by the
+//! single-process `sim` and is the `plant` process's driver. [`watchdog`]
+//! and [`command_check`] are the pure safety rules the runtime applies to
+//! every command; [`stats`] is what it reports; [`cli`] is the process entry
+//! point.
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod command_check;
-pub mod process;
+pub mod runtime;
 pub mod simulator;
 pub mod stats;
 pub mod watchdog;

@@ -4,8 +4,11 @@
 //!
 //! This one type is used by the single-process `sim` *and* by the `plant`
 //! process, so a lockstep three-process run and `sim` step through exactly
-//! the same floating-point operations and agree bit for bit.
+//! the same floating-point operations and agree bit for bit. In the process
+//! it is the runtime's [`DriverTiming::Simulated`] driver: `apply` is
+//! [`Simulator::advance`], so the runtime changes nothing of the arithmetic.
 
+use crate::runtime::{DriverContext, DriverTiming, IntervalTruth, Measurement, PlantDriver};
 use shared::disturbance::DisturbanceSpec;
 use shared::model::Model;
 use shared::unicycle::{Unicycle, UnicycleControl, UnicycleState};
@@ -94,6 +97,37 @@ impl Simulator {
         self.state = outcome.state;
         self.interval += 1;
         record
+    }
+}
+
+impl PlantDriver for Simulator {
+    type Error = std::convert::Infallible;
+    const TIMING: DriverTiming = DriverTiming::Simulated;
+
+    fn read_state(&mut self, _: &mut DriverContext<'_>) -> Result<Measurement, Self::Error> {
+        Ok(Measurement::Fresh(self.state))
+    }
+
+    fn apply(
+        &mut self,
+        control: &UnicycleControl,
+        context: &mut DriverContext<'_>,
+    ) -> Result<Option<IntervalTruth>, Self::Error> {
+        debug_assert_eq!(
+            context.sequence, self.interval,
+            "runtime and simulator agree on k"
+        );
+        let record = self.advance(control);
+        Ok(Some(IntervalTruth {
+            disturbance: record.disturbance,
+            running_cost: record.running_cost,
+            stayed_in_state_constraint: record.stayed_in_state_constraint,
+        }))
+    }
+
+    /// A simulator at rest needs nothing to stop it.
+    fn stop(&mut self, _: &mut DriverContext<'_>) -> Result<(), Self::Error> {
+        Ok(())
     }
 }
 

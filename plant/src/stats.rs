@@ -48,6 +48,18 @@ pub enum Outcome {
     Interrupted,
 }
 
+impl Outcome {
+    /// The plant process's exit code: 0 Θ reached, 4 left X, 3 time limit
+    /// or stopped by a signal.
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Outcome::Reached => 0,
+            Outcome::LeftX => 4,
+            Outcome::TimeLimit | Outcome::Interrupted => 3,
+        }
+    }
+}
+
 /// The plant's report.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlantStats {
@@ -74,6 +86,10 @@ pub struct PlantStats {
     pub stale_commands: u64,
     /// Stop commands received.
     pub stop_commands: u64,
+    /// Samples the driver could not measure (not published; a simulator
+    /// never loses one, so the field is left out when zero).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub measurements_lost: u64,
     /// Sample published → its command received, microseconds.
     pub round_trip_us: Option<Percentiles>,
     /// Round trip minus the controller's compute time: the IPC overhead.
@@ -88,6 +104,10 @@ pub struct PlantStats {
     /// Raw IPC latencies, microseconds (only with `--stats-raw`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub ipc_latency_raw_us: Vec<f64>,
+}
+
+fn is_zero(value: &u64) -> bool {
+    *value == 0
 }
 
 /// Latency samples collected during a run (allocated once).

@@ -2,7 +2,7 @@
 //! publishes them, each new answer compared with the recorded one.
 //!
 //! The replay opens the run's services with the plant's own ports
-//! ([`plant::process::PlantPorts`]: command subscriber first, state
+//! ([`plant::runtime::PlantPorts`]: command subscriber first, state
 //! publisher with history 1, each send followed by a notify) and waits,
 //! sleeping on the node, until a controller has attached. Then for each
 //! step it publishes the recorded sample and sleeps on the command event
@@ -17,8 +17,8 @@ use super::compare::Comparison;
 use super::plan::Plan;
 use crate::launcher::children::ChildProcess;
 use anyhow::{bail, Context};
-use plant::process::lockstep::RECONNECT_INTERVAL;
-use plant::process::PlantPorts;
+use plant::runtime::lockstep::RECONNECT_INTERVAL;
+use plant::runtime::PlantPorts;
 use recorder::read::command_view;
 use shared::contract::ports::{sleep, termination_requested, IpcNode};
 use shared::contract::Command;

@@ -31,7 +31,7 @@ use clap::{Args, ValueEnum};
 use compare::Comparison;
 use controller::policy::{AdversaryKind, PolicyKind};
 use drive::DriveSettings;
-use plant::process::PlantPorts;
+use plant::runtime::PlantPorts;
 use report::{ReplaySummary, Setup};
 use shared::contract::ports::create_run_node;
 use shared::contract::ServiceNames;

@@ -110,6 +110,12 @@ event_codes! {
     /// A peer process of the run appeared (started or restarted; the text
     /// names the role and pid).
     PeerAppeared = 51 => "peer_appeared",
+    /// Plant driver: no measurement for a sample (e.g. a lost packet); the
+    /// sample is not published and the watchdog keeps running.
+    MeasurementLost = 70 => "measurement_lost",
+    /// Plant driver: the hardware reports that a command sent to it never
+    /// arrived (e.g. a lost packet).
+    ActuationLost = 71 => "actuation_lost",
 }
 
 /// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.

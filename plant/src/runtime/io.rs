@@ -1,0 +1,175 @@
+//! The runtime's side of the contract: the run's services, waits, signals
+//! and peer liveness, behind one trait.
+//!
+//! [`IpcIo`] is the real thing (iceoryx2 ports, the node's signal handling,
+//! [`Liveness`]). The trait exists so that the realtime and lockstep loops
+//! can be run in a unit test against scripted commands and a
+//! [`ManualClock`](super::ManualClock): the test's I/O advances the clock
+//! when the loop waits, so every deadline is hit exactly and nothing sleeps.
+
+use shared::contract::liveness::Liveness;
+use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
+use shared::contract::{
+    Command, Event, EventCode, EventLevel, EventSource, GroundTruth, ServiceNames, StateSample,
+    COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS,
+};
+use std::time::Duration;
+
+/// What a liveness check found that the runtime acts on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PeerReport {
+    /// A controller node appeared (a restarted controller): lockstep
+    /// re-sends the current sample at once.
+    pub controller_appeared: bool,
+    /// The run's launcher died or left: stop as on SIGTERM (no orphan).
+    pub launcher_gone: bool,
+}
+
+/// The contract I/O the runtime needs.
+pub trait ContractIo {
+    /// Publishes a state sample (and notifies).
+    fn send_state(&mut self, sample: StateSample) -> Result<(), PortIoError>;
+    /// Publishes the ground truth of an interval (simulators only).
+    fn send_ground_truth(&mut self, truth: GroundTruth) -> Result<(), PortIoError>;
+    /// Publishes an event; a failure is dropped (not worth stopping for).
+    fn send_event(&mut self, event: Event);
+    /// The next received command, if any.
+    fn receive_command(&mut self) -> Result<Option<Command>, PortIoError>;
+    /// Sleeps until a command may have arrived or `timeout` passed, with
+    /// millisecond accuracy (realtime). `Err(Terminated)` on a signal.
+    fn wait_for_command(&mut self, timeout: Duration) -> Result<(), PortIoError>;
+    /// Like [`wait_for_command`](Self::wait_for_command) but coarse
+    /// (lockstep's reconnect wait); errors are ignored by the caller.
+    fn wait_for_command_coarse(&mut self, timeout: Duration) -> Result<(), PortIoError>;
+    /// Sleeps exactly `duration`; `false` on a termination signal.
+    fn sleep(&mut self, duration: Duration) -> bool;
+    /// A termination signal arrived.
+    fn terminated(&mut self) -> bool;
+    /// A controller has opened the command service.
+    fn controller_connected(&mut self) -> bool;
+    /// Checks the run's peers if a check is due, publishes each change as
+    /// an event (at `time_s`, `sequence`) and reports what matters.
+    fn check_peers(&mut self, time_s: f64, sequence: u64) -> PeerReport;
+    /// Connects late subscribers to the state history and wakes them.
+    fn redeliver_state(&mut self) -> Result<(), PortIoError>;
+}
+
+/// The plant's ports.
+pub struct PlantPorts {
+    /// State samples out.
+    pub state: Sender<StateSample>,
+    /// Commands in.
+    pub command: Receiver<Command>,
+    /// Ground truth out.
+    pub ground_truth: Sender<GroundTruth>,
+    /// Events out.
+    pub events: Sender<Event>,
+}
+
+impl PlantPorts {
+    /// Opens every service the plant uses. The command subscriber is
+    /// opened first so a controller that appears sees a reader at once.
+    pub fn open(node: &IpcNode, names: &ServiceNames) -> Result<Self, PortOpenError> {
+        let command = Receiver::open(node, &names.command, &COMMAND_QOS)?;
+        Ok(Self {
+            events: Sender::open(node, &names.events, &EVENTS_QOS)?,
+            ground_truth: Sender::open(node, &names.ground_truth, &GROUND_TRUTH_QOS)?,
+            state: Sender::open(node, &names.state, &STATE_QOS)?,
+            command,
+        })
+    }
+}
+
+/// The real contract I/O: iceoryx2 ports on the run's node.
+pub struct IpcIo<'a> {
+    node: &'a IpcNode,
+    ports: PlantPorts,
+    liveness: Liveness,
+    launcher_gone: bool,
+}
+
+impl<'a> IpcIo<'a> {
+    /// The I/O of a plant on `node` (named `mmpc/<run_id>/plant`).
+    pub fn new(node: &'a IpcNode, ports: PlantPorts, liveness: Liveness) -> Self {
+        Self {
+            node,
+            ports,
+            liveness,
+            launcher_gone: false,
+        }
+    }
+}
+
+impl ContractIo for IpcIo<'_> {
+    fn send_state(&mut self, sample: StateSample) -> Result<(), PortIoError> {
+        self.ports.state.send(sample)
+    }
+
+    fn send_ground_truth(&mut self, truth: GroundTruth) -> Result<(), PortIoError> {
+        self.ports.ground_truth.send(truth)
+    }
+
+    fn send_event(&mut self, event: Event) {
+        let _ = self.ports.events.send(event);
+    }
+
+    fn receive_command(&mut self) -> Result<Option<Command>, PortIoError> {
+        self.ports.command.receive()
+    }
+
+    fn wait_for_command(&mut self, timeout: Duration) -> Result<(), PortIoError> {
+        self.ports.command.wait_epoll(timeout)
+    }
+
+    fn wait_for_command_coarse(&mut self, timeout: Duration) -> Result<(), PortIoError> {
+        self.ports.command.wait(timeout)
+    }
+
+    fn sleep(&mut self, duration: Duration) -> bool {
+        self.node.wait(duration).is_ok()
+    }
+
+    fn terminated(&mut self) -> bool {
+        self.launcher_gone || self.node.wait(Duration::ZERO).is_err()
+    }
+
+    fn controller_connected(&mut self) -> bool {
+        self.ports.command.publisher_count() > 0
+    }
+
+    fn check_peers(&mut self, time_s: f64, sequence: u64) -> PeerReport {
+        let mut report = PeerReport::default();
+        if !self.liveness.due(std::time::Instant::now()) {
+            return report;
+        }
+        match self.liveness.check() {
+            Ok(changes) => {
+                for change in changes {
+                    report.controller_appeared |=
+                        !change.is_gone() && change.role() == "controller";
+                    report.launcher_gone |= change.is_gone() && change.role() == "launcher";
+                    let event = change.event(EventSource::Plant, time_s, sequence);
+                    let _ = self.ports.events.send(event);
+                }
+            }
+            Err(error) => {
+                let event = Event::new(
+                    EventSource::Plant,
+                    EventLevel::Warn,
+                    EventCode::PeerGone,
+                    time_s,
+                    sequence,
+                    &error.to_string(),
+                );
+                let _ = self.ports.events.send(event);
+            }
+        }
+        self.launcher_gone |= report.launcher_gone;
+        report
+    }
+
+    fn redeliver_state(&mut self) -> Result<(), PortIoError> {
+        self.ports.state.update_connections()?;
+        self.ports.state.notify()
+    }
+}

@@ -1,0 +1,89 @@
+//! Lockstep mode: the plant advances one interval only when the command
+//! answering its current sample has arrived.
+//!
+//! Time is the plant's sample counter, not the wall clock, so a run is
+//! deterministic and runs as fast as the controller answers. With the
+//! simulator as driver, the plant and the single-process `sim` call the same
+//! [`crate::simulator::Simulator`] with the same controls, so their states
+//! and commands agree bit for bit. While waiting, the plant re-checks its
+//! connections every [`RECONNECT_INTERVAL`], so a controller that starts
+//! later still receives the current sample (history 1) and the start order
+//! does not matter.
+
+use super::realtime::await_answer;
+use super::{Answer, Clock, ContractIo, PlantDriver, Published, RunError, Runtime};
+use crate::watchdog::Held;
+use shared::contract::state_flags;
+use shared::unicycle::UnicycleControl;
+use std::time::Duration;
+
+/// How long the plant sleeps waiting for an answer before it refreshes its
+/// connections and re-notifies.
+pub const RECONNECT_INTERVAL: Duration = Duration::from_millis(100);
+
+/// Runs the lockstep loop until a final sample or a termination signal.
+pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
+    plant: &mut Runtime<D, I, C>,
+) -> Result<(), RunError> {
+    loop {
+        let k = plant.sequence();
+        match plant.publish_sample()? {
+            Published::Final(_) => {
+                plant.stop_driver()?;
+                await_answer(plant, k, Duration::from_secs(1))?;
+                return Ok(());
+            }
+            // A simulated driver always measures; should one not, the
+            // interval is held at zero rather than waited on forever.
+            Published::Lost => {
+                plant.end_interval(&UnicycleControl::zeros(), state_flags::WATCHDOG)?;
+                continue;
+            }
+            Published::Sample => {}
+        }
+        let Some(held) = wait_for_answer(plant, k)? else {
+            return Ok(());
+        };
+        let (control, flags) = match held {
+            Held::Apply(u) => (u, 0),
+            Held::Stop => (UnicycleControl::zeros(), state_flags::STOPPED),
+        };
+        plant.end_interval(&control, flags)?;
+    }
+}
+
+/// Waits for the command answering sample `k`; `None` on termination.
+fn wait_for_answer<D: PlantDriver, I: ContractIo, C: Clock>(
+    plant: &mut Runtime<D, I, C>,
+    k: u64,
+) -> Result<Option<Held<2>>, RunError> {
+    loop {
+        let mut received_any = false;
+        while let Some(command) = plant.io().receive_command()? {
+            received_any = true;
+            if command.answers_sequence != k {
+                plant.note_stale(&format!(
+                    "command answers sample {} while sample {k} waits: ignored",
+                    command.answers_sequence
+                ));
+                continue;
+            }
+            plant.record_latency(command.compute_time_us);
+            return Ok(Some(match plant.check(&command) {
+                Answer::Accepted(held) => held,
+                Answer::Rejected => Held::Stop,
+            }));
+        }
+        let _ = plant.io().wait_for_command_coarse(RECONNECT_INTERVAL);
+        if plant.terminated() {
+            return Ok(None);
+        }
+        // A restarted controller gets the current sample at once; a
+        // silent one every RECONNECT_INTERVAL.
+        if plant.check_peers() || !received_any {
+            // A controller may have connected since: deliver the history
+            // (the current sample) and wake it.
+            plant.io().redeliver_state()?;
+        }
+    }
+}
