@@ -12,7 +12,7 @@
 //! Like real hardware it has its own watchdog: no command for
 //! `command_timeout` and it holds `u = 0`.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_4, PI};
 use std::time::Duration;
 
 /// Settings of the robot and its link.
@@ -41,7 +41,7 @@ pub struct RobotSettings {
 impl Default for RobotSettings {
     fn default() -> Self {
         Self {
-            x0: [-0.7071, 0.7071, -0.7854],
+            x0: [-FRAC_1_SQRT_2, FRAC_1_SQRT_2, -FRAC_PI_4],
             disturbance: 0.0,
             step: Duration::from_millis(1),
             latency: Duration::from_millis(1),

@@ -3,7 +3,8 @@
 //! example's `udp-robot-plant` (the plant runtime plus the UDP driver) and
 //! `minmax-mpc run --plant external` (controller, recorder, launcher) must
 //! reach Θ in realtime, with the lost measurements reported as events that
-//! the launcher saw and the recorder wrote to the MCAP.
+//! the launcher saw and the recorder wrote to the MCAP, and lost commands
+//! reported as `actuation_lost`.
 //!
 //! `minmax-mpc` is the workspace's binary, taken from the same target
 //! directory: `cargo test --workspace --release` builds it; alone, build it
@@ -168,6 +169,12 @@ fn a_robot_behind_a_lossy_udp_link_reaches_the_target_and_reports_its_losses() {
     assert_eq!(
         seen as u64, lost,
         "one event per lost measurement: {warnings:?}"
+    );
+    // 5 % of the commands are lost too; the robot's replies show it
+    // (≈ 170 commands: none lost has probability < 1e-3).
+    assert!(
+        warnings.contains(&"actuation_lost"),
+        "no lost command reported: {warnings:?}"
     );
     let mcap = PathBuf::from(summary["files"]["mcap"].as_str().unwrap());
     assert_eq!(events_with_code(&mcap, "measurement_lost") as u64, lost);

@@ -162,6 +162,9 @@ pub struct Runtime<D: PlantDriver, I: ContractIo, C: Clock = WallClock> {
     previous_interval_flags: u32,
     left_x: bool,
     stopped: bool,
+    /// The run's scenario, if the runtime was given one (for the start
+    /// phase's confirmation).
+    scenario: Option<Scenario>,
 }
 
 impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
@@ -212,7 +215,15 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
             previous_interval_flags: 0,
             left_x: false,
             stopped: false,
+            scenario: None,
         })
+    }
+
+    /// Gives the runtime the run's scenario, which the start phase confirms
+    /// (see [`Runtime::confirm_scenario`]).
+    pub fn with_scenario(mut self, scenario: &Scenario) -> Self {
+        self.scenario = Some(scenario.clone());
+        self
     }
 
     /// Start phase: the driver's `on_start`, the scenario confirmation,
@@ -236,9 +247,12 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
     /// in here: read the published scenario, compare it with what this
     /// plant will do (`self.model`, `self.mode`, `self.settings`) and
     /// publish the confirmation, or return an error on a mismatch before a
-    /// single sample is published. Until that service exists the plant
-    /// takes its scenario from the file the launcher wrote.
+    /// single sample is published. `self.scenario` holds the scenario the
+    /// plant was started with, and `D::TIMING` tells a simulator from
+    /// hardware. Until that service exists the plant takes its scenario
+    /// from the file the launcher wrote.
     fn confirm_scenario(&mut self) -> Result<(), RunError> {
+        let _started_with = self.scenario.as_ref();
         Ok(())
     }
 
@@ -597,5 +611,7 @@ pub fn run_plant<D: PlantDriver>(
         ignore_target: options.ignore_target,
         ..PlantSettings::of(scenario)
     };
-    Runtime::new(driver, io, WallClock::new(), model, settings, scenario.mode)?.run(options.linger)
+    Runtime::new(driver, io, WallClock::new(), model, settings, scenario.mode)?
+        .with_scenario(scenario)
+        .run(options.linger)
 }

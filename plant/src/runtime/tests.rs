@@ -137,12 +137,15 @@ impl ContractIo for ScriptedIo {
     }
 }
 
+/// What a fake robot was told: when, in which interval, which control.
+type HoldLog = Rc<RefCell<Vec<(Duration, u64, [f64; 2])>>>;
+
 /// A robot stand-in: stays at one state, records every hold with its
 /// instant, loses the readings of chosen samples.
 struct FakeRobot {
     clock: ManualClock,
     lose: Vec<u64>,
-    holds: Rc<RefCell<Vec<(Duration, u64, [f64; 2])>>>,
+    holds: HoldLog,
     stops: Rc<RefCell<u32>>,
 }
 
@@ -176,9 +179,11 @@ impl PlantDriver for FakeRobot {
 }
 
 fn model() -> Unicycle {
-    let mut params = shared::unicycle::UnicycleParams::default();
-    params.delta = DELTA;
-    Unicycle::new(params).unwrap()
+    Unicycle::new(shared::unicycle::UnicycleParams {
+        delta: DELTA,
+        ..Default::default()
+    })
+    .unwrap()
 }
 
 fn settings(max_steps: u64) -> PlantSettings {
