@@ -1,0 +1,373 @@
+// Opens MCAP recordings in a real Foxglove Studio 1.48 web build in headless
+// Chromium, imports a layout through the app's own Import button, and reports
+// what the app shows, as a user would read it.
+//
+//   node view-recording.mjs --layout LAYOUT.json --out DIR NAME=FILE.mcap [NAME=FILE.mcap ...]
+//
+// Prints one JSON object: { viewer, recordings: { NAME: report } }. Each
+// report holds the Data source sidebar (current source, start / end time and
+// duration as shown and in ms, the problems, every topic with its schema and
+// message count), the data of every Plot panel (from the panel's own
+// "Download plot data as CSV" button), the errors the 3D panel lists in its
+// settings, and the screenshots written to DIR/NAME/. It asserts nothing:
+// tests/foxglove_viewer.rs compares the report with the file. Exit code 1
+// when the viewer cannot be driven at all (no browser, page never loads).
+import puppeteer from "puppeteer-core";
+import fs from "node:fs";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { serve } from "./server.mjs";
+
+const HERE = path.dirname(fileURLToPath(import.meta.url));
+const STUDIO = path.join(HERE, "node_modules/@foxglove/studio-base");
+const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
+const VIEWPORT = { width: 1600, height: 1000 };
+// Where the screenshot for the docs is taken, as a fraction of the timeline.
+const MID_RUN = 0.45;
+
+const T0 = Date.now();
+/// Progress on stderr (stdout carries the JSON report).
+const progress = (text) => console.error(`[${((Date.now() - T0) / 1000).toFixed(1)} s] ${text}`);
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+function parseArgs(argv) {
+  const args = { recordings: [] };
+  for (let i = 0; i < argv.length; i++) {
+    if (argv[i] === "--layout") args.layout = path.resolve(argv[++i]);
+    else if (argv[i] === "--out") args.out = path.resolve(argv[++i]);
+    else {
+      const [name, file] = argv[i].split("=");
+      if (!name || !file) throw new Error(`expected NAME=FILE.mcap, got '${argv[i]}'`);
+      args.recordings.push({ name, file: path.resolve(file) });
+    }
+  }
+  if (!args.layout || !args.out || args.recordings.length === 0) {
+    throw new Error("usage: view-recording.mjs --layout LAYOUT.json --out DIR NAME=FILE.mcap ...");
+  }
+  return args;
+}
+
+/// Polls `probe` (async, returns a value or undefined) until it returns
+/// something or `ms` pass; returns the last value (maybe undefined).
+async function poll(probe, ms, every = 250) {
+  const until = Date.now() + ms;
+  for (;;) {
+    const value = await probe();
+    if (value !== undefined || Date.now() > until) return value;
+    await sleep(every);
+  }
+}
+
+/// "2026-12-16 6:25:42.043 PM UTC" (the sidebar's format with the UTC
+/// timezone setting) -> ms since the Unix epoch.
+function parseShownTime(text) {
+  const m = /^(\d{4})-(\d\d)-(\d\d) (\d{1,2}):(\d\d):(\d\d)\.(\d{3}) (AM|PM) UTC$/.exec(text);
+  if (!m) return undefined;
+  const [, y, mo, d, h12, mi, s, ms, ampm] = m;
+  const h = (Number(h12) % 12) + (ampm === "PM" ? 12 : 0);
+  return Date.UTC(Number(y), Number(mo) - 1, Number(d), h, Number(mi), Number(s), Number(ms));
+}
+
+/// "0:00:02.345" (hours:minutes:seconds.ms) -> ms.
+function parseShownDuration(text) {
+  const m = /^(\d+):(\d\d):(\d\d)\.(\d{3})$/.exec(text);
+  if (!m) return undefined;
+  return ((Number(m[1]) * 60 + Number(m[2])) * 60 + Number(m[3])) * 1000 + Number(m[4]);
+}
+
+/// Foxglove's plot CSV (columns: x, receive time, header.stamp, topic, value)
+/// -> { label: { points, finite } }.
+function summarizeCsv(csv) {
+  const series = {};
+  for (const line of csv.split("\n").slice(1)) {
+    if (line === "") continue;
+    const cols = line.split(",");
+    const label = cols[3];
+    const value = Number(cols[4]);
+    series[label] ??= { points: 0, finite: 0 };
+    series[label].points += 1;
+    if (cols[4] !== "" && Number.isFinite(value)) series[label].finite += 1;
+  }
+  return series;
+}
+
+class Viewer {
+  static async start(layoutFile) {
+    const recordings = new Map();
+    const server = await serve((p) => {
+      if (p === "/") return path.join(HERE, "page/index.html");
+      if (p === "/app.js") return path.join(HERE, "page/app.js");
+      if (p === "/react.production.min.js") return path.join(HERE, "node_modules/react/umd", p);
+      if (p === "/react-dom.production.min.js") return path.join(HERE, "node_modules/react-dom/umd", p);
+      if (p.startsWith("/assets/")) return path.join(STUDIO, path.normalize(p));
+      if (p === "/layout/foxglove-layout.json") return layoutFile;
+      const recording = /^\/recordings\/([^/]+)\.mcap$/.exec(p);
+      return recording ? recordings.get(recording[1]) : undefined;
+    });
+    const browser = await puppeteer.launch({
+      executablePath: CHROMIUM,
+      headless: true,
+      defaultViewport: VIEWPORT,
+      args: [
+        "--no-sandbox",
+        // WebGL (the 3D panel) through SwiftShader, no GPU needed
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--ignore-gpu-blocklist",
+        // the network is closed: no update checks or sync
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+      ],
+    });
+    return new Viewer(server, browser, recordings);
+  }
+
+  constructor(server, browser, recordings) {
+    this.server = server;
+    this.browser = browser;
+    this.recordings = recordings;
+  }
+
+  async close() {
+    await this.browser.close();
+    this.server.close();
+  }
+
+  /// Opens one recording in a fresh browser context (no stored layouts or
+  /// settings) and reads what the app shows.
+  async view(name, file, outDir) {
+    fs.mkdirSync(outDir, { recursive: true });
+    this.recordings.set(name, file);
+    const context = await this.browser.createBrowserContext();
+    const page = await context.newPage();
+    const consoleLog = fs.createWriteStream(path.join(outDir, "console.txt"));
+    page.on("console", (m) => consoleLog.write(`[${m.type()}] ${m.text()}\n`));
+    page.on("pageerror", (e) => consoleLog.write(`[pageerror] ${e.stack ?? e}\n`));
+    const report = { file, screenshots: [] };
+    const shot = async (label) => {
+      const file = path.join(outDir, `${String(report.screenshots.length + 1).padStart(2, "0")}-${label}.png`);
+      await page.screenshot({ path: file });
+      report.screenshots.push(file);
+    };
+    try {
+      await installHooks(page, `${this.server.url}/layout/foxglove-layout.json`);
+      const fileUrl = `${this.server.url}/recordings/${name}.mcap`;
+      await page.goto(`${this.server.url}/?ds=remote-file&ds.url=${encodeURIComponent(fileUrl)}`);
+      await page.waitForSelector('button[title="Layouts"]', { timeout: 120_000 });
+      progress(`${name}: app loaded`);
+
+      // The user's path: Layouts sidebar -> Import layout -> pick the file.
+      await page.click('button[title="Layouts"]');
+      await page.waitForSelector('[aria-label="Import layout"]', { timeout: 10_000 });
+      await page.click('[aria-label="Import layout"]');
+      await page.waitForSelector('[data-testid^="panel-mouseenter-container Plot!"]', { timeout: 30_000 });
+      report.layoutPanels = await page.$$eval('[data-testid^="panel-mouseenter-container "]', (els) =>
+        els.map((e) => e.dataset.testid.replace("panel-mouseenter-container ", "")));
+
+      // Plots: wait until the data is in (or give up after 20 s).
+      report.plots = await poll(async () => {
+        const plots = await readPlots(page);
+        return plots.length > 0 && plots.every((p) => Object.values(p.series).some((s) => s.finite > 1))
+          ? plots : undefined;
+      }, 20_000, 1000) ?? await readPlots(page);
+      progress(`${name}: layout imported, plots read`);
+      await shot("layout-imported");
+      report.threeDErrorsAtOpen = await readThreeDErrors(page);
+
+      // Data source sidebar: source, times, topics, problems.
+      await page.click('button[title="Data source"]');
+      await poll(() => page.evaluate(() => {
+        const shown = [...document.querySelectorAll('[data-topic-stat="count"]')].length;
+        return shown > 0 || document.body.innerText.includes("Problems") ? true : undefined;
+      }), 20_000);
+      await sleep(500);
+      Object.assign(report, await readDataSource(page));
+      report.startTimeMs = parseShownTime(report.startTime);
+      report.endTimeMs = parseShownTime(report.endTime);
+      report.durationMs = parseShownDuration(report.duration);
+      await clickTab(page, "Topics");
+      report.topics = await readTopics(page);
+      await shot("data-source-topics");
+      await clickTab(page, "Problems");
+      await sleep(300);
+      report.problems = await readProblems(page);
+      await shot("data-source-problems");
+      await page.click('button[title="Data source"]'); // close: the layout gets the full width
+
+      // Mid-run (the picture for the docs), then the end of the run.
+      report.midRunTime = await seek(page, MID_RUN);
+      await sleep(3000);
+      await shot("mid-run");
+      report.threeDErrorsMidRun = await readThreeDErrors(page);
+      report.endRunTime = await seek(page, 0.999);
+      await sleep(2000);
+      await shot("end-of-run");
+      progress(`${name}: done`);
+    } finally {
+      consoleLog.end();
+      await context.close();
+    }
+    return report;
+  }
+}
+
+/// Answers the app's window.showOpenFilePicker() with the layout file (the
+/// same code path as a user picking it: name -> layout name, text -> JSON),
+/// and keeps every file the app "downloads" (the plot CSVs) in
+/// window.__downloads instead of saving it.
+async function installHooks(page, layoutUrl) {
+  await page.evaluateOnNewDocument((layoutUrl) => {
+    window.showOpenFilePicker = async () => {
+      const blob = await (await fetch(layoutUrl)).blob();
+      const file = new File([blob], "foxglove-layout.json", { type: "application/json" });
+      return [{ kind: "file", name: file.name, getFile: async () => file }];
+    };
+    const blobs = new Map();
+    const createObjectURL = URL.createObjectURL.bind(URL);
+    URL.createObjectURL = (blob) => {
+      const url = createObjectURL(blob);
+      blobs.set(url, blob);
+      return url;
+    };
+    window.__downloads = [];
+    const click = HTMLAnchorElement.prototype.click;
+    HTMLAnchorElement.prototype.click = function () {
+      const blob = this.hasAttribute("download") ? blobs.get(this.href) : undefined;
+      if (!blob) return click.call(this);
+      window.__downloads.push({ name: this.getAttribute("download"), text: blob.text() });
+    };
+  }, layoutUrl);
+}
+
+/// Every Plot panel's data, through its "Download plot data as CSV" button.
+async function readPlots(page) {
+  const panels = await page.$$('[data-testid^="panel-mouseenter-container Plot!"]');
+  const plots = [];
+  for (const panel of panels) {
+    const id = await panel.evaluate((e) => e.dataset.testid.replace("panel-mouseenter-container ", ""));
+    const button = await panel.$('button[title="Download plot data as CSV"]');
+    if (!button) {
+      plots.push({ panel: id, series: {}, error: "no download button" });
+      continue;
+    }
+    await panel.hover();
+    await button.click();
+    const csv = await page.evaluate(async () => {
+      const download = window.__downloads.pop();
+      return download ? await download.text : undefined;
+    });
+    plots.push({ panel: id, series: csv === undefined ? {} : summarizeCsv(csv) });
+  }
+  return plots;
+}
+
+async function readDataSource(page) {
+  return page.evaluate(() => {
+    const field = (label) => {
+      const overline = [...document.querySelectorAll(".MuiTypography-overline")].find(
+        (e) => e.textContent.trim().toLowerCase() === label);
+      const value = overline?.nextElementSibling;
+      // innerText keeps the line break between date and time as a space;
+      // the source is one string (its parts are separate elements)
+      return (label === "current source" ? value?.textContent : value?.innerText)?.replace(/\s+/g, " ").trim();
+    };
+    return {
+      currentSource: field("current source"),
+      startTime: field("start time"),
+      endTime: field("end time"),
+      duration: field("duration"),
+    };
+  });
+}
+
+async function clickTab(page, name) {
+  const tabs = await page.$$('[role="tab"]');
+  for (const tab of tabs) {
+    if ((await tab.evaluate((e) => e.textContent.trim())).startsWith(name)) {
+      await tab.click();
+      return;
+    }
+  }
+  throw new Error(`no ${name} tab in the Data source sidebar`);
+}
+
+async function readTopics(page) {
+  return page.evaluate(() =>
+    [...document.querySelectorAll('[data-topic-stat="count"]')].map((count) => {
+      const item = count.closest("li");
+      const [topic, schema] = [...item.querySelectorAll("span[title]")].map((s) => s.title);
+      return { topic, schema, count: Number(count.textContent.replace(/,/g, "")) };
+    }));
+}
+
+/// The Problems tab: its badge (the number after "Problems", absent when
+/// there are none) and the text of every listed problem.
+async function readProblems(page) {
+  return page.evaluate(() => {
+    const tab = [...document.querySelectorAll('[role="tab"]')].find((t) => t.textContent.startsWith("Problems"));
+    const badge = tab?.textContent.replace("Problems", "").trim();
+    const panel = tab?.closest(".MuiTabs-root")?.parentElement;
+    const list = panel ? [...panel.querySelectorAll("li")].map((li) => li.innerText.replace(/\s+/g, " ").trim()) : [];
+    return { badge: badge === "" ? 0 : Number(badge), listed: list };
+  });
+}
+
+/// Clicks the timeline at `fraction` of its width, as a user drags the
+/// scrubber; returns the playback time shown after the seek (undefined
+/// when there is no timeline).
+async function seek(page, fraction) {
+  const slider = await page.$('[class*="Slider-root"]');
+  const box = await slider?.boundingBox();
+  if (!box) return undefined; // no timeline: nothing was loaded
+  await page.mouse.click(box.x + box.width * fraction, box.y + box.height / 2);
+  await sleep(500);
+  return page.$eval('[data-testid="PlaybackTime-text"] input', (e) => e.value).catch(() => undefined);
+}
+
+/// Errors the 3D panel lists in its settings tree (for example "Missing
+/// transform from frame <world> to frame <robot>"): the panel's settings
+/// are opened and each error icon hovered for its tooltip.
+async function readThreeDErrors(page) {
+  const panel = await page.$('[data-testid^="panel-mouseenter-container 3D!"]');
+  if (!panel) return ["no 3D panel in the layout"];
+  await panel.hover();
+  const gear = await panel.$('[data-testid="SettingsIcon"]');
+  if (!gear) return ["no settings button on the 3D panel"];
+  await gear.click();
+  await sleep(1500);
+  const errors = [];
+  for (const icon of await page.$$('[data-testid="ErrorIcon"]')) {
+    const row = await icon.evaluate((e) => e.closest("[title]")?.title ?? "");
+    await icon.hover();
+    await sleep(400);
+    const tip = await page.evaluate(() =>
+      [...document.querySelectorAll('[role="tooltip"]')].map((t) => t.innerText.trim()).join(" "));
+    errors.push(`${row}: ${tip}`.trim());
+  }
+  await page.click('button[title="Panel settings"]'); // close the settings sidebar again
+  await sleep(500);
+  return errors;
+}
+
+const args = parseArgs(process.argv.slice(2));
+for (const required of [CHROMIUM, STUDIO]) {
+  if (!fs.existsSync(required)) {
+    console.error(`${required} missing: run bash .ci/setup.d/20-foxglove-viewer.sh`);
+    process.exit(1);
+  }
+}
+const viewer = await Viewer.start(args.layout);
+const recordings = {};
+try {
+  for (const { name, file } of args.recordings) {
+    const started = Date.now();
+    recordings[name] = await viewer.view(name, file, path.join(args.out, name));
+    recordings[name].viewSeconds = (Date.now() - started) / 1000;
+  }
+} finally {
+  await viewer.close();
+}
+const studioVersion = JSON.parse(fs.readFileSync(path.join(STUDIO, "package.json"))).version;
+console.log(JSON.stringify({ viewer: `Foxglove Studio ${studioVersion} (web)`, recordings }, null, 1));
