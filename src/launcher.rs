@@ -17,6 +17,7 @@
 mod args;
 pub(crate) mod children;
 mod progress;
+mod reference;
 
 pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};
 
@@ -24,6 +25,7 @@ use crate::exit;
 use anyhow::Context;
 use children::ChildProcess;
 use progress::Progress;
+use reference::{kaux_reference, KauxReference};
 use serde::Serialize;
 use shared::contract::ports::{
     create_run_node, port_counts, sleep, termination_signal, Termination,
@@ -89,6 +91,9 @@ pub struct RunSummary {
     pub recorded: bool,
     /// The plant's statistics, if it wrote them.
     pub plant_stats: Option<serde_json::Value>,
+    /// `k_aux` from the same start and disturbance, in-process (simulated
+    /// plant only): the cost to compare the run's `plant_stats.cost` with.
+    pub kaux_reference: Option<KauxReference>,
 }
 
 /// Runs the demo.
@@ -210,6 +215,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         plant_stats: std::fs::read_to_string(&files.plant_stats)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok()),
+        kaux_reference: kaux_reference(&scenario).unwrap_or_else(|e| {
+            eprintln!("warning: no k_aux reference: {e:#}");
+            None
+        }),
         files,
     };
     if args.json {
@@ -343,6 +352,18 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
             get("rejected_commands"),
             get("cost")
         );
+        if let (Some(cost), Some(reference)) = (
+            stats.get("cost").and_then(serde_json::Value::as_f64),
+            &summary.kaux_reference,
+        ) {
+            let at = |t: Option<f64>| t.map_or("not reached".into(), |t| format!("Θ at {t:.3} s"));
+            println!(
+                "cost ∫L: this run {cost:.4} ({}); k_aux from the same start and disturbance {:.4} ({}, in-process)",
+                at(summary.reached.then_some(summary.t_final_s).flatten()),
+                reference.cost,
+                at(reference.t_reach_s)
+            );
+        }
         if let Some(ipc) = stats.get("ipc_latency_us").filter(|v| !v.is_null()) {
             println!(
                 "state→command latency without compute, µs: p50 {} p99 {} max {}",

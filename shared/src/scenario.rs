@@ -121,18 +121,29 @@ fn three_numbers<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<[f
     })
 }
 
+/// The demo's start state: on the rim of `X` at `(R, 0)` with `R = 1`,
+/// heading `θ = 0`, i.e. facing straight away from `Θ`. From here the
+/// methods differ: `k_aux` turns on the spot to face `Θ`, drives in, then
+/// turns again to meet the heading bound `ε2`; the MPC drives straight in
+/// backwards (under the default disturbance, `sim`: cost 0.21 vs 20.2, `Θ`
+/// at 0.57 s vs 4.3 s).
+pub const DEMO_X0: [f64; 3] = [1.0, 0.0, 0.0];
+
+/// The demo's disturbance: the constant `d = −d_max` (the wheels 20% slow),
+/// the bound the robust design is built against. A constant is
+/// deterministic and the same in realtime and lockstep, and it is the
+/// `const:-0.2` row of the experiments' table.
+pub const DEMO_DISTURBANCE: &str = "const:-0.2";
+
 impl Default for Scenario {
-    // The default start state is the one `sim` documents, written to four
-    // digits: (−1/√2, 1/√2) heading −π/4, not the exact constants.
-    #[allow(clippy::approx_constant)]
     fn default() -> Self {
         Self {
             run_id: String::new(),
-            x0: [-0.7071, 0.7071, -0.7854],
+            x0: DEMO_X0,
             policy: ScenarioPolicy::default(),
             nc: 2,
             adversary: ScenarioAdversary::default(),
-            disturbance: "none".to_string(),
+            disturbance: DEMO_DISTURBANCE.to_string(),
             mode: ClockMode::default(),
             t_max: 20.0,
             formulas: Formulas::default(),

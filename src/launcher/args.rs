@@ -36,8 +36,8 @@ pub enum PlantFlag {
 /// `--config`, else the scenario defaults.
 #[derive(Debug, Clone, Default, Args)]
 pub struct RunArgs {
-    /// Initial state `x,y,theta` (metres, metres, radians); default
-    /// -0.7071,0.7071,-0.7854.
+    /// Initial state `x,y,theta` (metres, metres, radians); default 1,0,0
+    /// (on the rim, facing away from Θ).
     #[arg(long, allow_hyphen_values = true)]
     pub x0: Option<String>,
     /// Feedback policy (default mpc).
@@ -49,7 +49,8 @@ pub struct RunArgs {
     /// The MPC's adversary.
     #[arg(long, value_enum)]
     pub adversary: Option<AdversaryKind>,
-    /// Disturbance the simulated plant applies: `none`, `const:D`, `random:SEED`.
+    /// Disturbance the simulated plant applies: `none`, `const:D`,
+    /// `random:SEED` (default const:-0.2, i.e. −d_max).
     #[arg(long, allow_hyphen_values = true)]
     pub disturbance: Option<String>,
     /// Clock mode (default realtime).
