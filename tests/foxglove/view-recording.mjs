@@ -322,6 +322,8 @@ async function seek(page, fraction) {
   const box = await slider?.boundingBox();
   if (!box) return undefined; // no timeline: nothing was loaded
   await page.mouse.click(box.x + box.width * fraction, box.y + box.height / 2);
+  // off the timeline, so its hover tooltip does not cover the plots
+  await page.mouse.move(box.x + box.width * 0.25, VIEWPORT.height / 2);
   await sleep(500);
   return page.$eval('[data-testid="PlaybackTime-text"] input', (e) => e.value).catch(() => undefined);
 }
