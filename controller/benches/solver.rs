@@ -9,6 +9,14 @@
 //! deterministic and runs `BENCH_REPEATS` (default 3) times; each solve's
 //! time is its minimum over the repeats, which removes most preemption by
 //! other processes on a shared machine (the work counts are exact).
+//!
+//! `digest` hashes every solve's value, `Λ`, control and status bits: two
+//! builds (or thread counts) with the same digest returned the same results
+//! bit for bit. The scaling table runs the strong adversary (`N_c = 1, 2`)
+//! with 1, 2 and all cores' threads (`-- --threads N` adds a count) and
+//! checks that every thread count returns the 1-thread results.
+//! `BENCH_FILTER=2/strong` runs only the main-table rows whose `N_c/adversary`
+//! contains the text (`BENCH_FILTER=none` skips the main table).
 
 use controller::solver::{SolveResult, Solver, SolverSettings, WithoutFastPath};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
@@ -74,6 +82,35 @@ fn compare_fast_path(model: Unicycle, cold: &[UnicycleState], repeats: usize) {
     }
 }
 
+/// FNV-1a over 64-bit words.
+#[derive(Clone, Copy)]
+struct Digest(u64);
+
+impl Digest {
+    fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn word(&mut self, w: u64) {
+        for byte in w.to_le_bytes() {
+            self.0 ^= byte as u64;
+            self.0 = self.0.wrapping_mul(0x100_0000_01b3);
+        }
+    }
+
+    /// Value, `Λ`, control and status of one solve.
+    fn result(&mut self, r: &SolveResult<3, 2, 1>) {
+        self.word(r.value.to_bits());
+        for lambda in &r.lambdas {
+            lambda.offset.iter().for_each(|v| self.word(v.to_bits()));
+            lambda.gain.iter().for_each(|v| self.word(v.to_bits()));
+        }
+        r.control.iter().for_each(|v| self.word(v.to_bits()));
+        self.word(r.status.name().len() as u64);
+        self.word(r.status.name().as_bytes()[0] as u64);
+    }
+}
+
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
@@ -85,6 +122,7 @@ struct Samples {
     leaves: u64,
     steps: Vec<f64>,
     lower_bound_steps: u64,
+    digest: Digest,
 }
 
 impl Samples {
@@ -94,6 +132,7 @@ impl Samples {
             leaves: 0,
             steps: Vec::new(),
             lower_bound_steps: 0,
+            digest: Digest::new(),
         }
     }
 
@@ -104,6 +143,7 @@ impl Samples {
             self.leaves += r.counts.scenarios;
             self.steps.push(r.counts.steps as f64);
             self.lower_bound_steps += r.counts.lower_bound_steps;
+            self.digest.result(r);
         } else if let Some(t) = self.times.get_mut(index) {
             *t = t.min(us);
         }
@@ -133,16 +173,20 @@ fn main() {
         model.prediction_steps(),
         model.params().delta
     );
-    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean µs | mean leaves | p50 steps | p99 steps | LB steps |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let filter = std::env::var("BENCH_FILTER").unwrap_or_default();
+    println!("| N_c | adversary | workload | solves | p50 µs | p99 µs | max µs | mean µs | mean leaves | p50 steps | p99 steps | LB steps | digest |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for nc in 1..=3 {
         for strong in [false, true] {
+            let name = if strong { "strong" } else { "default" };
+            if !format!("{nc}/{name}").contains(&filter) {
+                continue;
+            }
             let settings = if strong {
                 SolverSettings::strong_adversary(nc)
             } else {
                 SolverSettings::default_adversary(nc)
             };
-            let name = if strong { "strong" } else { "default" };
             let Ok(mut solver) = Solver::new(model, settings) else {
                 continue;
             };
@@ -189,7 +233,11 @@ fn main() {
             report(nc, name, "loop", &mut loop_samples);
         }
     }
-    compare_fast_path(model, &cold, repeats);
+    if filter.is_empty() {
+        compare_fast_path(model, &cold, repeats);
+    }
+    // SCALING (this call and the function are left out of the baseline build)
+    scaling(model, &cold, &starts, loop_steps, repeats);
 }
 
 fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
@@ -198,6 +246,7 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
         leaves,
         steps,
         lower_bound_steps,
+        digest,
     } = samples;
     if times.is_empty() || steps.is_empty() {
         return;
@@ -208,7 +257,7 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
     times.sort_by(f64::total_cmp);
     steps.sort_by(f64::total_cmp);
     println!(
-        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {mean:.0} | {:.0} | {:.0} | {:.0} | {:.0} % |",
+        "| {nc} | {name} | {workload} | {n} | {:.0} | {:.0} | {:.0} | {mean:.0} | {:.0} | {:.0} | {:.0} | {:.0} % | {:016x} |",
         percentile(times, 0.5),
         percentile(times, 0.99),
         times[n - 1],
@@ -216,5 +265,131 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
         percentile(steps, 0.5),
         percentile(steps, 0.99),
         100.0 * bound_share,
+        digest.0,
     );
+}
+
+/// Thread counts of the scaling table: 1, 2, all cores, and `--threads N`.
+fn thread_counts() -> Vec<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut counts = vec![1, 2, cores];
+    let args: Vec<String> = std::env::args().collect();
+    for pair in args.windows(2) {
+        if pair[0] == "--threads" {
+            match pair[1].parse::<usize>() {
+                Ok(n) if n >= 1 => counts.push(n),
+                _ => eprintln!("--threads {}: need a positive integer", pair[1]),
+            }
+        }
+    }
+    counts.sort_unstable();
+    counts.dedup();
+    counts
+}
+
+/// Strong adversary, `N_c = 1, 2`, cold and loop, for each thread count;
+/// `same results`: every solve's value, `Λ`, control and status equal the
+/// 1-thread run's, bit for bit.
+fn scaling(
+    model: Unicycle,
+    cold: &[UnicycleState],
+    starts: &[UnicycleState],
+    loop_steps: usize,
+    repeats: usize,
+) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!();
+    println!("Strong adversary scaling ({cores} cores available)");
+    println!();
+    println!("| N_c | workload | threads | solves | p50 µs | p99 µs | max µs | mean µs | p99 speed-up | mean steps | p99 critical steps | same results |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let d_max = model.params().d_max;
+    for nc in 1..=2 {
+        for workload in ["cold", "loop"] {
+            let mut reference: Option<Vec<u64>> = None;
+            let mut p99_one = f64::NAN;
+            for threads in thread_counts() {
+                let settings = SolverSettings {
+                    threads,
+                    ..SolverSettings::strong_adversary(nc)
+                };
+                let mut solver = match Solver::new(model, settings) {
+                    Ok(solver) => solver,
+                    Err(error) => {
+                        eprintln!("threads = {threads}: {error}");
+                        continue;
+                    }
+                };
+                let mut times: Vec<f64> = Vec::new();
+                let mut digests: Vec<u64> = Vec::new();
+                let mut steps = 0u64;
+                let mut critical: Vec<f64> = Vec::new();
+                for repeat in 0..repeats {
+                    let mut index = 0;
+                    let mut one = |solver: &mut Solver<Unicycle, 3, 2, 1>, x: &UnicycleState| {
+                        let t = Instant::now();
+                        let r = solver.solve(x, None).ok()?;
+                        let us = t.elapsed().as_secs_f64() * 1e6;
+                        let (control, solve_steps) = (r.control, r.counts.steps);
+                        let mut d = Digest::new();
+                        d.result(r);
+                        if repeat == 0 {
+                            times.push(us);
+                            digests.push(d.0);
+                            steps += solve_steps;
+                            critical.push(solver.last_critical_path_steps() as f64);
+                        } else if let Some(t) = times.get_mut(index) {
+                            *t = t.min(us);
+                        }
+                        index += 1;
+                        Some(control)
+                    };
+                    if workload == "cold" {
+                        for x in cold {
+                            solver.reset_warm_start();
+                            one(&mut solver, x);
+                        }
+                        continue;
+                    }
+                    let spec = DisturbanceSpec::Random { seed: 7 };
+                    for x0 in starts.iter().take(2) {
+                        solver.reset_warm_start();
+                        let mut x = *x0;
+                        for k in 0..loop_steps {
+                            if model.in_target(&x) {
+                                break;
+                            }
+                            let Some(u) = one(&mut solver, &x) else { break };
+                            let d = nalgebra::SVector::from([spec.value(k as u64, d_max)]);
+                            x = model.step(&x, &u, &d, model.params().delta).state;
+                        }
+                    }
+                }
+                let same = match &reference {
+                    None => {
+                        reference = Some(digests.clone());
+                        true
+                    }
+                    Some(reference) => *reference == digests,
+                };
+                let n = times.len().max(1);
+                let mean = times.iter().sum::<f64>() / n as f64;
+                times.sort_by(f64::total_cmp);
+                critical.sort_by(f64::total_cmp);
+                let p99 = percentile(&times, 0.99);
+                if threads == 1 {
+                    p99_one = p99;
+                }
+                println!(
+                    "| {nc} | {workload} | {threads} | {} | {:.0} | {p99:.0} | {:.0} | {mean:.0} | {:.2}× | {:.0} | {:.0} | {same} |",
+                    times.len(),
+                    percentile(&times, 0.5),
+                    times[times.len() - 1],
+                    p99_one / p99,
+                    steps as f64 / n as f64,
+                    percentile(&critical, 0.99),
+                );
+            }
+        }
+    }
 }

@@ -18,6 +18,7 @@
 
 use super::context::{Context, ControlIndex};
 use super::model::SolverModel;
+use super::pool;
 use super::tree::control_value;
 use super::workspace::{Workspace, MAX_CACHED_NODES, MAX_COMBOS};
 use shared::model::{k_lambda, Lambda, State};
@@ -44,6 +45,17 @@ where
 {
     let count = ctx.controls.len();
     let lambda = ws.lambdas[stage];
+    if known.is_none() && ws.pool.is_some() {
+        // Prefetch the first pass's leaves (see `pool`).
+        for n in 0..ws.nodes.len() {
+            let node = ws.nodes[n];
+            if !node.in_target {
+                let u = k_lambda(&ctx.design, &lambda, &node.state);
+                pool::gather_control(ctx, ws, stage, &node.state, &u, node.acc, budget, 0);
+            }
+        }
+        pool::run(ctx, ws);
+    }
     let mut first = fixed;
     for n in 0..ws.nodes.len() {
         let node = ws.nodes[n];
@@ -56,6 +68,7 @@ where
             .index_of(&k_lambda(&ctx.design, &lambda, &node.state))
             .unwrap_or(0);
         ws.trial[n] = c;
+        ws.node_lead[n] = 0;
         let q = if let Some(slot) = known {
             // Already evaluated this solve (same first control, Λ2 = 0).
             let q = ws.root_cache[slot].1[n];
@@ -65,7 +78,7 @@ where
                 f64::INFINITY
             }
         } else if first < budget {
-            control_value(
+            let q = control_value(
                 ctx,
                 ws,
                 stage,
@@ -73,7 +86,9 @@ where
                 &ctx.controls[c as usize],
                 node.acc,
                 budget,
-            )
+            );
+            ws.node_lead[n] = ws.worst_level;
+            q
         } else {
             f64::INFINITY
         };
@@ -81,6 +96,20 @@ where
         first = first.max(q);
     }
     let tight = budget.min(first);
+    if ws.pool.is_some() {
+        // Prefetch the second pass's leaves.
+        for n in 0..ws.nodes.len() {
+            let node = ws.nodes[n];
+            for c in 0..count {
+                if !node.in_target && ws.q[n * count + c].is_nan() {
+                    let u = ctx.controls[c];
+                    let lead = ws.node_lead[n];
+                    pool::gather_control(ctx, ws, stage, &node.state, &u, node.acc, tight, lead);
+                }
+            }
+        }
+        pool::run(ctx, ws);
+    }
     for n in 0..ws.nodes.len() {
         if ws.out_of_time() {
             return None;
@@ -93,6 +122,7 @@ where
         for c in 0..count {
             let slot = n * count + c;
             if ws.q[slot].is_nan() {
+                ws.lead = ws.node_lead[n];
                 ws.q[slot] = control_value(
                     ctx,
                     ws,

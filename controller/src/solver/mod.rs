@@ -41,6 +41,7 @@ mod context;
 mod leaf_cache;
 pub mod lp;
 mod model;
+mod pool;
 mod result;
 mod rollout;
 mod search;
@@ -68,6 +69,14 @@ pub enum SolverSetupError {
     /// The design's dimensions or boxes are inconsistent.
     #[error("inconsistent design: {0}")]
     Design(&'static str),
+    /// `threads > 1` and the OS refused a worker thread.
+    #[error("threads = {threads}: cannot start the solver's worker threads: {reason}")]
+    Threads {
+        /// The requested thread count.
+        threads: usize,
+        /// What the OS said.
+        reason: String,
+    },
 }
 
 /// A solve cannot run for this state (the caller should stop safely).
@@ -101,11 +110,13 @@ pub struct Solver<D, const N: usize, const M: usize, const P: usize> {
 
 impl<D, const N: usize, const M: usize, const P: usize> Solver<D, N, M, P>
 where
-    D: SolverModel<N, M, P>,
+    D: SolverModel<N, M, P> + Clone + Send + Sync + 'static,
 {
     /// Validates the settings against the design and sizes the workspace:
     /// `levels^{N_c−1} · 2^M` stage values, an LP tableau for
-    /// `levels^{N_c−1}` points, and `O(N_p)` signal and trajectory buffers.
+    /// `levels^{N_c−1}` points, and `O(N_p)` signal and trajectory buffers;
+    /// with `threads > 1`, starts the worker pool (`threads − 1` threads,
+    /// kept for the solver's lifetime).
     pub fn new(design: D, settings: SolverSettings) -> Result<Self, SolverSetupError> {
         settings.validate(design.prediction_steps())?;
         if M == 0 || M > 7 {
@@ -139,7 +150,15 @@ where
             ));
         }
         let ctx = Context::new(design, &settings);
-        let ws = Workspace::new(&ctx);
+        let mut ws = Workspace::new(&ctx);
+        if settings.threads > 1 {
+            let pool =
+                pool::Pool::new(&ctx, settings.threads).map_err(|e| SolverSetupError::Threads {
+                    threads: settings.threads,
+                    reason: e.to_string(),
+                })?;
+            ws.pool = Some(pool);
+        }
         let nodes: usize = (0..ctx.nc).map(|s| ctx.branch_d.len().pow(s as u32)).sum();
         let result = SolveResult::with_capacity(ctx.nc, ctx.np, nodes);
         Ok(Self {
@@ -163,6 +182,14 @@ where
     /// The result of the most recent successful solve.
     pub fn last_result(&self) -> &SolveResult<N, M, P> {
         &self.result
+    }
+
+    /// The last solve's critical path in model steps: its steps minus those
+    /// that worker threads ran beside the longest one in each parallel
+    /// batch (equals `counts.steps` with one thread). A machine-independent
+    /// estimate of the parallel solve time, for benchmarks.
+    pub fn last_critical_path_steps(&self) -> u64 {
+        self.result.counts.steps - self.ws.parallel_steps
     }
 
     /// Forgets the previous solution (no warm start and no decrease

@@ -154,35 +154,57 @@ pub(crate) fn leaf_value<D, const N: usize, const M: usize, const P: usize>(
 where
     D: SolverModel<N, M, P>,
 {
-    // The local search's signals are not a function of the blocks: only the
-    // block family is cached.
-    let cacheable = ctx.segment_bounds.is_empty();
-    if cacheable {
-        if let Cached::Value(value, levels) = ws.leaf_cache.lookup(x, budget) {
-            ws.counts.leaf_cache_hits += 1;
-            if !value.is_finite() {
-                ws.counts.pruned += 1;
-                return value;
-            }
-            ws.tail_best_blocks = levels;
-            expand_blocks(ctx, ws);
+    // With the local search the whole worst signal is cached with the
+    // value (its result is a function of the leaf state, see leaf_cache).
+    let local = !ctx.segment_bounds.is_empty();
+    if let Cached::Value(value, levels, index) = ws.leaf_cache.lookup(x, budget) {
+        ws.counts.leaf_cache_hits += 1;
+        if !value.is_finite() {
+            ws.counts.pruned += 1;
             return value;
         }
+        if local {
+            let n = ctx.tail_len;
+            let (cache, signal) = (&ws.leaf_cache, &mut ws.leaf_signal);
+            signal[..n].copy_from_slice(cache.signal(index));
+        } else {
+            ws.tail_best_blocks = levels;
+            expand_blocks(ctx, ws);
+        }
+        if let Some(log) = ws.leaf_log.as_mut() {
+            log.push(x, budget, value, &levels, &ws.leaf_signal);
+        }
+        return value;
     }
+    let value = evaluate_leaf(ctx, ws, x, budget);
+    let levels = ws.tail_best_blocks;
+    let (cache, signal) = (&mut ws.leaf_cache, &ws.leaf_signal);
+    cache.store(x, budget, value, &levels, signal);
+    if let Some(log) = ws.leaf_log.as_mut() {
+        log.push(x, budget, value, &levels, &ws.leaf_signal);
+    }
+    value
+}
+
+/// [`leaf_value`] without the cache: the block family, then the local
+/// search if configured. Leaves the worst signal in `ws.leaf_signal`.
+fn evaluate_leaf<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    budget: f64,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
     ws.counts.scenarios += 1;
     let mut best = f64::NEG_INFINITY;
-    let complete = blocks(ctx, ws, 0, *x, 0.0, budget, &mut best);
-    if cacheable {
-        let value = if complete { best } else { f64::INFINITY };
-        let levels = ws.tail_best_blocks;
-        ws.leaf_cache.store(x, budget, value, &levels);
-    }
-    if !complete {
+    if !blocks(ctx, ws, 0, *x, 0.0, budget, &mut best) {
         ws.counts.pruned += 1;
         return f64::INFINITY;
     }
     expand_blocks(ctx, ws);
-    if !cacheable && !local_search(ctx, ws, x, budget, &mut best) {
+    if !ctx.segment_bounds.is_empty() && !local_search(ctx, ws, x, budget, &mut best) {
         ws.counts.pruned += 1;
         return f64::INFINITY;
     }

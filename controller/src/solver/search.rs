@@ -6,6 +6,7 @@
 use super::assign::{exhaustive, fill_q, local, reset_cache};
 use super::context::{Context, ControlIndex};
 use super::model::SolverModel;
+use super::pool;
 use super::result::{BranchNode, SolveCounts, SolveResult, SolveStatus};
 use super::rollout::{interval, Interval};
 use super::tree::{collect_nodes, control_value, full_information, strategy_value};
@@ -48,6 +49,7 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
 {
     let start = Instant::now();
     ws.counts = SolveCounts::default();
+    ws.parallel_steps = 0;
     ws.leaf_cache.begin_solve();
     ws.deadline = None; // Λ = 0 is always evaluated in full
     ws.deadline_hit = false;
@@ -58,6 +60,8 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
     ws.root_cache[0].0 = None;
     ws.root_cache[1].0 = None;
     ws.capture_root = true;
+    pool::gather_strategy(ctx, ws, 0, x, 0.0, f64::INFINITY);
+    pool::run(ctx, ws);
     let value_kaux = strategy_value(ctx, ws, 0, x, 0.0, f64::INFINITY);
     ws.capture_root = false;
     cache_root(ctx, ws, x, 0, value_kaux);
@@ -79,6 +83,8 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
                 };
             }
             ws.capture_root = ctx.nc == 2;
+            pool::gather_strategy(ctx, ws, 0, x, 0.0, best);
+            pool::run(ctx, ws);
             let value = strategy_value(ctx, ws, 0, x, 0.0, best);
             ws.capture_root = false;
             if ctx.nc == 2 {
@@ -228,7 +234,10 @@ where
         let c = ((first + i) % count) as ControlIndex;
         let lambda1 = lambda_at_point(ctx, x, c);
         if ctx.nc == 1 {
-            let value = control_value(ctx, ws, 0, x, &ctx.controls[c as usize], 0.0, best);
+            let u = ctx.controls[c as usize];
+            pool::gather_branches(ctx, ws, 0, x, &u, 0.0, best);
+            pool::run(ctx, ws);
+            let value = control_value(ctx, ws, 0, x, &u, 0.0, best);
             if value < best {
                 best = value;
                 ws.best_lambdas[0] = lambda1;
@@ -321,6 +330,8 @@ fn record<D, const N: usize, const M: usize, const P: usize>(
     ws.rec_value = f64::NEG_INFINITY;
     ws.rec_stop_stage = ctx.nc;
     let saved = ws.deadline.take();
+    pool::gather_strategy(ctx, ws, 0, x, 0.0, f64::INFINITY);
+    pool::run(ctx, ws);
     let value = strategy_value(ctx, ws, 0, x, 0.0, f64::INFINITY);
     ws.deadline = saved;
     ws.recording = false;

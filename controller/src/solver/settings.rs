@@ -54,7 +54,19 @@ pub struct SolverSettings {
     /// otherwise keep the previous plan (shifted strategy or `k_aux`,
     /// whichever is cheaper). Default `true` (docs/solver.md §5).
     pub enforce_decrease: bool,
+    /// Threads that evaluate the scenario tree's leaves (`1..=64`; the
+    /// calling thread is one of them). The result is bit for bit the same
+    /// for every value (docs/solver.md §4). Default 1.
+    #[serde(default = "one_thread")]
+    pub threads: usize,
 }
+
+fn one_thread() -> usize {
+    1
+}
+
+/// Largest [`SolverSettings::threads`].
+pub const MAX_THREADS: usize = 64;
 
 impl SolverSettings {
     /// Common values of the presets (the level lists are filled in by the
@@ -68,6 +80,7 @@ impl SolverSettings {
         sign_margin: 1e-7,
         lambda_bound: 1e4,
         enforce_decrease: true,
+        threads: 1,
     };
 
     /// The default adversary: 3 levels per control interval, 4 two-block
@@ -134,6 +147,9 @@ impl SolverSettings {
         if !(self.lambda_bound.is_finite() && self.lambda_bound >= 1.0) {
             return Err(SettingsError::LambdaBound(self.lambda_bound));
         }
+        if !(1..=MAX_THREADS).contains(&self.threads) {
+            return Err(SettingsError::Threads(self.threads));
+        }
         Ok(())
     }
 }
@@ -183,4 +199,7 @@ pub enum SettingsError {
     /// `lambda_bound` not finite or below 1.
     #[error("lambda_bound = {0} must be a finite number >= 1")]
     LambdaBound(f64),
+    /// `threads` outside `1..=MAX_THREADS`.
+    #[error("threads = {0}: need 1..={MAX_THREADS}")]
+    Threads(usize),
 }

@@ -44,7 +44,10 @@ where
 }
 
 /// Worst case over the branch levels of applying `u` at stage `stage`,
-/// then the strategy in `ws.lambdas` from `stage + 1`.
+/// then the strategy in `ws.lambdas` from `stage + 1`. The levels are tried
+/// from `ws.lead` on (cyclically; the value is a max, or `+∞` as soon as one
+/// level is, so the order changes the work, never the value); leaves the
+/// level that set the value in `ws.worst_level`.
 pub(crate) fn control_value<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     ws: &mut Workspace<N, M, P>,
@@ -58,7 +61,19 @@ where
     D: SolverModel<N, M, P>,
 {
     let mut worst = f64::NEG_INFINITY;
-    for (level, d) in ctx.branch_d.iter().enumerate() {
+    let levels = ctx.branch_d.len();
+    // The caller's guess of the worst level goes first (see `Workspace::lead`);
+    // the recording pass keeps the natural order (ties pick the first leaf).
+    let lead = std::mem::take(&mut ws.lead) as usize;
+    let lead = if ws.recording || lead >= levels {
+        0
+    } else {
+        lead
+    };
+    let mut worst_level = lead;
+    for i in 0..levels {
+        let level = (lead + i) % levels;
+        let d = &ctx.branch_d[level];
         if ws.recording && ws.rec_value >= ws.rec_target {
             break; // the recording pass found the worst leaf
         }
@@ -78,10 +93,15 @@ where
             ws.root_vals[level] = value;
         }
         if value == f64::INFINITY {
+            ws.worst_level = level as u8;
             return value;
+        }
+        if value > worst {
+            worst_level = level;
         }
         worst = worst.max(value);
     }
+    ws.worst_level = worst_level as u8;
     worst
 }
 

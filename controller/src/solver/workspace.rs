@@ -89,6 +89,22 @@ pub(crate) struct Workspace<const N: usize, const M: usize, const P: usize> {
     pub rec_path: Vec<u8>,
     pub rec_tail: Vec<u8>,
     pub rec_stop_stage: usize,
+    /// The worker pool (`threads > 1`), which prefetches leaves into
+    /// `leaf_cache`.
+    pub pool: Option<super::pool::Pool<N, M>>,
+    /// The branch level the next `control_value` tries first (taken, so
+    /// nested calls start at 0), and the level that set its value.
+    pub lead: u8,
+    pub worst_level: u8,
+    /// Per node of the stage being optimised: the worst level of its
+    /// first-pass control, tried first for its other controls.
+    pub node_lead: Vec<u8>,
+    /// Steps of this solve that pool batches ran beside the longest
+    /// participant's (so `counts.steps − parallel_steps` is the critical
+    /// path, in steps).
+    pub parallel_steps: u64,
+    /// A pool worker logs every leaf answer here for the solver's cache.
+    pub leaf_log: Option<super::leaf_cache::LeafLog<N>>,
 }
 
 impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
@@ -134,7 +150,11 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
                 (None, vec![0.0; ctx.branch_d.len()]),
             ],
             aux_memo: Default::default(),
-            leaf_cache: super::leaf_cache::LeafCache::new(),
+            leaf_cache: super::leaf_cache::LeafCache::new(if ctx.segment_bounds.is_empty() {
+                0
+            } else {
+                tail
+            }),
             recording: false,
             path: vec![0; ctx.nc],
             rec_value: f64::NEG_INFINITY,
@@ -142,6 +162,12 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             rec_path: vec![0; ctx.nc],
             rec_tail: vec![0; tail],
             rec_stop_stage: ctx.nc,
+            pool: None,
+            lead: 0,
+            worst_level: 0,
+            node_lead: vec![0; nodes],
+            parallel_steps: 0,
+            leaf_log: None,
         }
     }
 
@@ -163,6 +189,8 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             + self.root_cache[0].1.capacity()
             + self.root_cache[1].1.capacity()
             + self.leaf_cache.capacity()
+            + self.pool.as_ref().map_or(0, |p| p.capacity())
+            + self.node_lead.capacity()
     }
 
     /// `true` once the deadline has passed (sticky within a solve).
