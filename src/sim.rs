@@ -35,6 +35,9 @@ pub struct SimArgs {
     /// The MPC's adversary.
     #[arg(long, value_enum, default_value_t = AdversaryKind::Default)]
     pub adversary: AdversaryKind,
+    /// Solver threads (MPC only, 1..=64; the same results for every value).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Disturbance the plant applies: `none`, `const:D` or `random:SEED`.
     #[arg(long, default_value = "none", allow_hyphen_values = true)]
     pub disturbance: String,
@@ -192,10 +195,18 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             "--nc 0: the control horizon needs at least one interval",
         ));
     }
+    if !(1..=shared::scenario::THREADS_MAX).contains(&args.threads) {
+        return Err(bad_input(format!(
+            "--threads {}: must be in 1..={}",
+            args.threads,
+            shared::scenario::THREADS_MAX
+        )));
+    }
     let config = PolicyConfig {
         kind: args.policy,
         control_steps: args.nc,
         adversary: args.adversary,
+        threads: args.threads,
     };
     let report = simulate(model, x0, config, disturbance, args.t_max)?;
     if args.json {

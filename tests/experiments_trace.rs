@@ -20,11 +20,13 @@ fn configs(model: Unicycle) -> Vec<PolicyConfig> {
         kind: PolicyKind::Kaux,
         control_steps: 1,
         adversary: AdversaryKind::Default,
+        threads: 1,
     }];
     let mpc = PolicyConfig {
         kind: PolicyKind::Mpc,
         control_steps: 1,
         adversary: AdversaryKind::Default,
+        threads: 1,
     };
     if Policy::new(model, mpc).is_ok() {
         configs.push(mpc);

@@ -278,6 +278,7 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
             kind: PolicyKind::Kaux,
             control_steps: 1,
             adversary: AdversaryKind::Default,
+            threads: 1,
         },
     )
     .unwrap();

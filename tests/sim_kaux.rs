@@ -15,6 +15,7 @@ fn kaux() -> PolicyConfig {
         kind: PolicyKind::Kaux,
         control_steps: 1,
         adversary: AdversaryKind::Default,
+        threads: 1,
     }
 }
 

@@ -21,6 +21,7 @@ fn config(kind: PolicyKind, nc: usize) -> PolicyConfig {
         kind,
         control_steps: nc,
         adversary: AdversaryKind::Default,
+        threads: 1,
     }
 }
 

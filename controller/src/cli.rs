@@ -24,6 +24,9 @@ pub struct ControllerArgs {
     /// The run scenario (TOML); defaults when absent.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
+    /// Solver threads (`1..=64`; overrides the scenario's `threads`).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// The policy configuration a scenario names.
@@ -38,12 +41,16 @@ pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
             ScenarioAdversary::Default => AdversaryKind::Default,
             ScenarioAdversary::Strong => AdversaryKind::Strong,
         },
+        threads: scenario.threads,
     }
 }
 
 /// Runs the `controller` process.
 pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
-    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    if let Some(threads) = args.threads {
+        scenario.threads = threads;
+    }
     let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
     let policy = Policy::new(model, policy_config(&scenario))
         .map_err(|e| BadInput(format!("policy: {e}")))?;

@@ -47,6 +47,8 @@ pub struct PolicyConfig {
     pub control_steps: usize,
     /// The maximiser's scenario family (MPC only).
     pub adversary: AdversaryKind,
+    /// Solver threads (MPC only, `1..=64`; same results for every value).
+    pub threads: usize,
 }
 
 impl Default for PolicyConfig {
@@ -55,6 +57,7 @@ impl Default for PolicyConfig {
             kind: PolicyKind::Mpc,
             control_steps: 2,
             adversary: AdversaryKind::Default,
+            threads: 1,
         }
     }
 }
@@ -119,9 +122,13 @@ impl From<SolveError> for PolicyError {
 impl PolicyConfig {
     /// The solver settings this configuration asks for.
     pub fn solver_settings(&self) -> SolverSettings {
-        match self.adversary {
+        let settings = match self.adversary {
             AdversaryKind::Default => SolverSettings::default_adversary(self.control_steps),
             AdversaryKind::Strong => SolverSettings::strong_adversary(self.control_steps),
+        };
+        SolverSettings {
+            threads: self.threads,
+            ..settings
         }
     }
 }
@@ -143,7 +150,7 @@ pub struct Policy<
 
 impl<D, const N: usize, const M: usize, const P: usize> Policy<D, N, M, P>
 where
-    D: SolverModel<N, M, P> + Clone,
+    D: SolverModel<N, M, P> + Clone + Send + Sync + 'static,
 {
     /// Builds the policy (for `Mpc`, the solver and its workspace).
     pub fn new(design: D, config: PolicyConfig) -> Result<Self, PolicyError> {

@@ -402,6 +402,10 @@ fn repeated_solves_leave_every_capacity_unchanged() {
     for settings in [
         SolverSettings::default_adversary(3),
         SolverSettings::strong_adversary(2),
+        SolverSettings {
+            threads: 2,
+            ..SolverSettings::strong_adversary(2)
+        },
     ] {
         let mut solver = Solver::new(m, settings).unwrap();
         let before = solver.capacity();
@@ -416,15 +420,19 @@ fn repeated_solves_leave_every_capacity_unchanged() {
 fn policy_decisions_allocate_nothing_after_construction() {
     let m = model();
     let d_max = m.params().d_max;
-    for (control_steps, adversary) in [
-        (1, AdversaryKind::Strong),
-        (2, AdversaryKind::Default),
-        (3, AdversaryKind::Default),
+    for (control_steps, adversary, threads) in [
+        (1, AdversaryKind::Strong, 1),
+        (2, AdversaryKind::Default, 1),
+        (3, AdversaryKind::Default, 1),
+        // The pool's batches allocate nothing either (on the deciding thread).
+        (1, AdversaryKind::Strong, 2),
+        (2, AdversaryKind::Default, 2),
     ] {
         let config = PolicyConfig {
             kind: PolicyKind::Mpc,
             control_steps,
             adversary,
+            threads,
         };
         let before = allocations();
         let mut policy = Policy::new(m, config).unwrap();

@@ -30,6 +30,9 @@ use thiserror::Error;
 /// (8 `f64`s per interval for the unicycle).
 pub const NC_MAX: usize = LAMBDA_CAPACITY / 8;
 
+/// The most solver threads a scenario may ask for (the solver's own limit).
+pub const THREADS_MAX: usize = 64;
+
 /// Which feedback the controller applies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -91,6 +94,9 @@ pub struct Scenario {
     pub nc: usize,
     /// The MPC's adversary.
     pub adversary: ScenarioAdversary,
+    /// Solver threads (MPC only), `1..=THREADS_MAX`; the results are the
+    /// same for every value.
+    pub threads: usize,
     /// Disturbance the simulated plant applies: `none`, `const:D`, `random:SEED`.
     pub disturbance: String,
     /// Clock mode.
@@ -132,6 +138,7 @@ impl Default for Scenario {
             policy: ScenarioPolicy::default(),
             nc: 2,
             adversary: ScenarioAdversary::default(),
+            threads: 1,
             disturbance: "none".to_string(),
             mode: ClockMode::default(),
             t_max: 20.0,
@@ -329,6 +336,13 @@ impl Scenario {
                     "‖(x, y)‖ = {radius} is outside X (radius R = {})",
                     params.radius
                 ),
+            });
+        }
+        if !(1..=THREADS_MAX).contains(&self.threads) {
+            return Err(ScenarioInvalid {
+                key: "threads",
+                value: self.threads.to_string(),
+                reason: format!("must be in 1..={THREADS_MAX}"),
             });
         }
         if !(1..=NC_MAX).contains(&self.nc) {

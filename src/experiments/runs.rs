@@ -50,11 +50,13 @@ impl PolicyLabel {
                 kind: PolicyKind::Kaux,
                 control_steps: 1,
                 adversary: AdversaryKind::Default,
+                threads: 1,
             },
             PolicyLabel::Mpc { nc, adversary } => PolicyConfig {
                 kind: PolicyKind::Mpc,
                 control_steps: nc,
                 adversary,
+                threads: 1,
             },
         }
     }

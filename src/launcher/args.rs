@@ -49,6 +49,10 @@ pub struct RunArgs {
     /// The MPC's adversary.
     #[arg(long, value_enum)]
     pub adversary: Option<AdversaryKind>,
+    /// Solver threads of the controller (1..=64; default 1; the same
+    /// results for every value).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Disturbance the simulated plant applies: `none`, `const:D`, `random:SEED`.
     #[arg(long, allow_hyphen_values = true)]
     pub disturbance: Option<String>,
@@ -148,6 +152,9 @@ pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
             AdversaryKind::Default => ScenarioAdversary::Default,
             AdversaryKind::Strong => ScenarioAdversary::Strong,
         };
+    }
+    if let Some(threads) = args.threads {
+        s.threads = threads;
     }
     if let Some(mode) = args.mode {
         s.mode = match mode {

@@ -51,7 +51,7 @@ where
             let node = ws.nodes[n];
             if !node.in_target {
                 let u = k_lambda(&ctx.design, &lambda, &node.state);
-                pool::gather_control(ctx, ws, stage, &node.state, &u, node.acc, budget, 0);
+                pool::gather_control(ctx, ws, stage, &node.state, &u, node.acc, budget, 0, false);
             }
         }
         pool::run(ctx, ws);
@@ -104,7 +104,17 @@ where
                 if !node.in_target && ws.q[n * count + c].is_nan() {
                     let u = ctx.controls[c];
                     let lead = ws.node_lead[n];
-                    pool::gather_control(ctx, ws, stage, &node.state, &u, node.acc, tight, lead);
+                    pool::gather_control(
+                        ctx,
+                        ws,
+                        stage,
+                        &node.state,
+                        &u,
+                        node.acc,
+                        tight,
+                        lead,
+                        true,
+                    );
                 }
             }
         }

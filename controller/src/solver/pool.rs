@@ -33,7 +33,6 @@ use super::leaf_cache::{Cached, LeafCache};
 use super::model::{Interval, SolverModel};
 use super::result::SolveCounts;
 use super::rollout::leaf_value;
-use super::tree::{control_value, strategy_value};
 use super::workspace::Workspace;
 use shared::model::{k_lambda, Control, Lambda, State};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -48,34 +47,22 @@ const MAX_JOBS: usize = 512;
 /// Most leaves one participant logs per batch (then it stops logging).
 const MAX_LOGGED: usize = 4096;
 
-/// One subtree to evaluate.
+/// One leaf to evaluate, in a group: the leaves of one sequential
+/// evaluation (`strategy_value` or `control_value`), in the order it asks
+/// for them. Any `+∞` leaf makes that evaluation `+∞` and ends it, so once
+/// one is found the group's later leaves are skipped, as sequentially.
 #[derive(Debug, Clone, Copy)]
-enum Job<const N: usize, const M: usize> {
-    /// `leaf_value(state, budget)`.
-    Leaf { state: State<N>, budget: f64 },
-    /// `strategy_value(stage, state, acc, budget)`.
-    Strategy {
-        stage: usize,
-        state: State<N>,
-        acc: f64,
-        budget: f64,
-    },
-    /// `control_value(stage, state, u, acc, budget)` from level `lead`.
-    Control {
-        stage: usize,
-        state: State<N>,
-        u: Control<M>,
-        acc: f64,
-        budget: f64,
-        lead: u8,
-    },
+struct Job<const N: usize> {
+    state: State<N>,
+    budget: f64,
+    group: u32,
 }
 
-/// One batch: the jobs and the strategy they evaluate.
+/// One batch: the jobs, and which groups have met a `+∞` leaf.
 #[derive(Debug)]
-struct Batch<const N: usize, const M: usize> {
-    jobs: Vec<Job<N, M>>,
-    lambdas: Vec<Lambda<M, N>>,
+struct Batch<const N: usize> {
+    jobs: Vec<Job<N>>,
+    dead: Vec<AtomicBool>,
 }
 
 /// What one worker evaluated in the last batch.
@@ -91,7 +78,7 @@ struct Output<const N: usize> {
 /// State shared by the calling thread (participant 0) and the workers.
 #[derive(Debug)]
 struct Shared<const N: usize, const M: usize> {
-    batch: RwLock<Batch<N, M>>,
+    batch: RwLock<Batch<N>>,
     next: AtomicUsize,
     /// One per worker (index 0, the calling thread, writes the cache).
     outputs: Vec<Mutex<Output<N>>>,
@@ -113,7 +100,10 @@ pub(crate) struct Pool<const N: usize, const M: usize> {
     spawn: Arc<Spawn<N, M>>,
     threads: usize,
     /// Jobs gathered for the next batch.
-    staging: Vec<Job<N, M>>,
+    staging: Vec<Job<N>>,
+    /// Groups opened for the next batch, and where the current one starts.
+    groups: u32,
+    group_start: usize,
     /// Where each job's leaves are: `(worker, first, end)`.
     locate: Vec<Option<(u16, u32, u32)>>,
     /// The jobs the calling thread ran, and every job's steps.
@@ -126,41 +116,6 @@ fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     mutex
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-/// Runs one job on `ws` (its leaves go to `ws.leaf_cache`, and to
-/// `ws.leaf_log` if there is one).
-fn run_job<D, const N: usize, const M: usize, const P: usize>(
-    ctx: &Context<D, N, M, P>,
-    ws: &mut Workspace<N, M, P>,
-    job: &Job<N, M>,
-) where
-    D: SolverModel<N, M, P>,
-{
-    match *job {
-        Job::Leaf { state, budget } => {
-            leaf_value(ctx, ws, &state, budget);
-        }
-        Job::Strategy {
-            stage,
-            state,
-            acc,
-            budget,
-        } => {
-            strategy_value(ctx, ws, stage, &state, acc, budget);
-        }
-        Job::Control {
-            stage,
-            state,
-            u,
-            acc,
-            budget,
-            lead,
-        } => {
-            ws.lead = lead;
-            control_value(ctx, ws, stage, &state, &u, acc, budget);
-        }
-    }
 }
 
 /// Claims and runs jobs until none is left, listing each in `jobs`; a
@@ -179,17 +134,21 @@ fn work<D, const N: usize, const M: usize, const P: usize>(
         .unwrap_or_else(|poisoned| poisoned.into_inner());
     jobs.clear();
     if let Some(log) = ws.leaf_log.as_mut() {
-        // A worker: a fresh cache and the batch's strategy.
+        // A worker: a fresh cache.
         log.clear();
         ws.leaf_cache.begin_solve();
-        ws.lambdas.copy_from_slice(&batch.lambdas);
     }
     loop {
         let k = shared.next.fetch_add(1, Ordering::Relaxed);
         let Some(job) = batch.jobs.get(k) else { break };
         let first = ws.leaf_log.as_ref().map_or(0, LeafLog::len);
         let steps = ws.counts.steps;
-        run_job(ctx, ws, job);
+        let dead = &batch.dead[job.group as usize];
+        if !dead.load(Ordering::Relaxed)
+            && leaf_value(ctx, ws, &job.state, job.budget) == f64::INFINITY
+        {
+            dead.store(true, Ordering::Relaxed);
+        }
         let end = ws.leaf_log.as_ref().map_or(0, LeafLog::len);
         jobs.push((k as u32, first as u32, end as u32, ws.counts.steps - steps));
     }
@@ -263,17 +222,12 @@ impl<const N: usize, const M: usize> Pool<N, M> {
                 .name(format!("solver-{index}"))
                 .spawn(move || worker(ctx, shared, index))
         });
-        Self::start(spawn, threads, ctx.nc, signal_len(ctx))
+        Self::start(spawn, threads, signal_len(ctx))
     }
 
     /// Starts the workers; if one cannot start, those already started see
     /// their channel close and exit.
-    fn start(
-        spawn: Arc<Spawn<N, M>>,
-        threads: usize,
-        nc: usize,
-        signal_len: usize,
-    ) -> std::io::Result<Self> {
+    fn start(spawn: Arc<Spawn<N, M>>, threads: usize, signal_len: usize) -> std::io::Result<Self> {
         let mut senders = Vec::with_capacity(threads);
         let mut handles = Vec::with_capacity(threads);
         for index in 1..threads {
@@ -291,7 +245,7 @@ impl<const N: usize, const M: usize> Pool<N, M> {
         let shared = Arc::new(Shared {
             batch: RwLock::new(Batch {
                 jobs: Vec::with_capacity(MAX_JOBS),
-                lambdas: vec![Lambda::zero(); nc],
+                dead: (0..MAX_JOBS).map(|_| AtomicBool::new(false)).collect(),
             }),
             next: AtomicUsize::new(0),
             outputs: (0..threads).map(|_| output()).collect(),
@@ -310,6 +264,8 @@ impl<const N: usize, const M: usize> Pool<N, M> {
             spawn,
             threads,
             staging: Vec::with_capacity(MAX_JOBS),
+            groups: 0,
+            group_start: 0,
             locate: vec![None; MAX_JOBS],
             main_jobs: Vec::with_capacity(MAX_JOBS),
             job_steps: vec![0; MAX_JOBS],
@@ -325,10 +281,27 @@ impl<const N: usize, const M: usize> Pool<N, M> {
             + self.job_steps.capacity()
     }
 
-    fn push(&mut self, job: Job<N, M>) {
-        if self.staging.len() < MAX_JOBS {
-            self.staging.push(job);
+    /// Opens a new group for the following [`Pool::push`]es.
+    fn open_group(&mut self) {
+        self.groups += 1;
+        self.group_start = self.staging.len();
+    }
+
+    /// Stages leaf `x` under `budget` in the open group, unless the group
+    /// already has it; `false` if the batch is full.
+    fn push(&mut self, state: State<N>, budget: f64) -> bool {
+        if self.staging.len() >= MAX_JOBS || self.groups as usize > MAX_JOBS {
+            return false;
         }
+        let same = |j: &Job<N>| j.state == state && j.budget == budget;
+        if !self.staging[self.group_start..].iter().any(same) {
+            self.staging.push(Job {
+                state,
+                budget,
+                group: self.groups - 1,
+            });
+        }
+        true
     }
 }
 
@@ -338,25 +311,15 @@ impl<const N: usize, const M: usize> Clone for Pool<N, M> {
     /// module docs, only slower).
     fn clone(&self) -> Self {
         let spawn = self.spawn.clone();
-        let nc = lock_read_nc(&self.shared);
-        match Self::start(spawn.clone(), self.threads, nc, self.signal_len) {
+        match Self::start(spawn.clone(), self.threads, self.signal_len) {
             Ok(pool) => pool,
-            Err(_) => match Self::start(spawn, 1, nc, self.signal_len) {
+            Err(_) => match Self::start(spawn, 1, self.signal_len) {
                 Ok(pool) => pool,
                 // Starts no thread, so it cannot fail.
                 Err(_) => unreachable!("a one-participant pool starts no thread"),
             },
         }
     }
-}
-
-fn lock_read_nc<const N: usize, const M: usize>(shared: &Shared<N, M>) -> usize {
-    shared
-        .batch
-        .read()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
-        .lambdas
-        .len()
 }
 
 impl<const N: usize, const M: usize> std::fmt::Debug for Pool<N, M> {
@@ -397,60 +360,98 @@ where
     Interval::Next(out.state, out.running_cost)
 }
 
-/// Does `strategy_value(stage, x, acc, budget)` under `lambdas` ask for a
-/// leaf the cache cannot answer?
+/// What the walk of one group found.
+enum Walk {
+    /// Every leaf is staged or cached.
+    Complete,
+    /// The evaluation is `+∞` at this point (left `X`, reached the budget,
+    /// or a cached `+∞` leaf): it stops, so the group does too.
+    Infinite,
+    /// The batch is full.
+    Full,
+}
+
+/// Stages, in the order `strategy_value(stage, x, acc, budget)` under
+/// `lambdas` asks for them, the leaves the cache cannot answer.
 #[allow(clippy::too_many_arguments)]
-fn strategy_misses<D, const N: usize, const M: usize, const P: usize>(
+fn walk_strategy<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     lambdas: &[Lambda<M, N>],
     cache: &LeafCache<N>,
+    pool: &mut Pool<N, M>,
     stage: usize,
     x: &State<N>,
     acc: f64,
     budget: f64,
-) -> bool
+) -> Walk
 where
     D: SolverModel<N, M, P>,
 {
     if ctx.design.in_target(x) {
-        return false;
+        return Walk::Complete;
     }
     if stage == ctx.nc {
-        return matches!(cache.lookup(x, budget - acc), Cached::Miss);
+        return match cache.lookup(x, budget - acc) {
+            Cached::Value(value, ..) if value == f64::INFINITY => Walk::Infinite,
+            Cached::Value(..) => Walk::Complete,
+            Cached::Miss if pool.push(*x, budget - acc) => Walk::Complete,
+            Cached::Miss => Walk::Full,
+        };
     }
     let u = k_lambda(&ctx.design, &lambdas[stage], x);
-    control_misses(ctx, lambdas, cache, stage, x, &u, acc, budget)
+    walk_control(ctx, lambdas, cache, pool, stage, x, &u, acc, budget, 0)
 }
 
-/// Does `control_value(stage, x, u, acc, budget)` ask for a leaf the cache
-/// cannot answer?
+/// The same for `control_value(stage, x, u, acc, budget)` from level `lead`.
 #[allow(clippy::too_many_arguments)]
-fn control_misses<D, const N: usize, const M: usize, const P: usize>(
+fn walk_control<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     lambdas: &[Lambda<M, N>],
     cache: &LeafCache<N>,
+    pool: &mut Pool<N, M>,
     stage: usize,
     x: &State<N>,
     u: &Control<M>,
     acc: f64,
     budget: f64,
-) -> bool
+    lead: u8,
+) -> Walk
 where
     D: SolverModel<N, M, P>,
 {
-    ctx.branch_d.iter().any(|d| match peek(ctx, x, u, d) {
-        Interval::Next(next, cost) if acc + cost < budget => {
-            strategy_misses(ctx, lambdas, cache, stage + 1, &next, acc + cost, budget)
+    let levels = ctx.branch_d.len();
+    let lead = if (lead as usize) < levels {
+        lead as usize
+    } else {
+        0
+    };
+    for i in 0..levels {
+        let d = &ctx.branch_d[(lead + i) % levels];
+        let walk = match peek(ctx, x, u, d) {
+            Interval::InTarget => Walk::Complete,
+            Interval::LeftX => Walk::Infinite,
+            Interval::Next(next, cost) if acc + cost < budget => walk_strategy(
+                ctx,
+                lambdas,
+                cache,
+                pool,
+                stage + 1,
+                &next,
+                acc + cost,
+                budget,
+            ),
+            Interval::Next(..) => Walk::Infinite,
+        };
+        if !matches!(walk, Walk::Complete) {
+            return walk;
         }
-        _ => false,
-    })
+    }
+    Walk::Complete
 }
 
-/// Stages, for the next [`run`], the work of
-/// `strategy_value(stage, x, acc, budget)` under `ws.lambdas` that needs a
-/// leaf not in the cache: with an infinite budget (no early exit but `+∞`
-/// leaves) one job per leaf, otherwise one per branch; nothing without a
-/// pool.
+/// Stages, as one group, the leaves `strategy_value(stage, x, acc, budget)`
+/// under `ws.lambdas` will ask for and the cache cannot answer; nothing
+/// without a pool.
 pub(crate) fn gather_strategy<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
     ws: &mut Workspace<N, M, P>,
@@ -461,71 +462,6 @@ pub(crate) fn gather_strategy<D, const N: usize, const M: usize, const P: usize>
 ) where
     D: SolverModel<N, M, P>,
 {
-    if stage == ctx.nc || ctx.design.in_target(x) {
-        return;
-    }
-    if budget == f64::INFINITY {
-        let Workspace {
-            pool: Some(pool),
-            lambdas,
-            leaf_cache,
-            ..
-        } = ws
-        else {
-            return;
-        };
-        gather_leaves(ctx, lambdas, leaf_cache, pool, stage, x);
-        return;
-    }
-    let u = k_lambda(&ctx.design, &ws.lambdas[stage], x);
-    gather_branches(ctx, ws, stage, x, &u, acc, budget);
-}
-
-/// One job per leaf of `strategy_value(stage, x, _, +∞)` not in the cache.
-fn gather_leaves<D, const N: usize, const M: usize, const P: usize>(
-    ctx: &Context<D, N, M, P>,
-    lambdas: &[Lambda<M, N>],
-    cache: &LeafCache<N>,
-    pool: &mut Pool<N, M>,
-    stage: usize,
-    x: &State<N>,
-) where
-    D: SolverModel<N, M, P>,
-{
-    if ctx.design.in_target(x) {
-        return;
-    }
-    if stage == ctx.nc {
-        if matches!(cache.lookup(x, f64::INFINITY), Cached::Miss) {
-            pool.push(Job::Leaf {
-                state: *x,
-                budget: f64::INFINITY,
-            });
-        }
-        return;
-    }
-    let u = k_lambda(&ctx.design, &lambdas[stage], x);
-    for d in &ctx.branch_d {
-        if let Interval::Next(next, _) = peek(ctx, x, &u, d) {
-            gather_leaves(ctx, lambdas, cache, pool, stage + 1, &next);
-        }
-    }
-}
-
-/// Stages one job per branch of `control_value(stage, x, u, acc, budget)`
-/// that needs a leaf not in the cache; nothing without a pool.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn gather_branches<D, const N: usize, const M: usize, const P: usize>(
-    ctx: &Context<D, N, M, P>,
-    ws: &mut Workspace<N, M, P>,
-    stage: usize,
-    x: &State<N>,
-    u: &Control<M>,
-    acc: f64,
-    budget: f64,
-) where
-    D: SolverModel<N, M, P>,
-{
     let Workspace {
         pool: Some(pool),
         lambdas,
@@ -535,26 +471,14 @@ pub(crate) fn gather_branches<D, const N: usize, const M: usize, const P: usize>
     else {
         return;
     };
-    for d in &ctx.branch_d {
-        if let Interval::Next(next, cost) = peek(ctx, x, u, d) {
-            let acc = acc + cost;
-            if acc < budget
-                && strategy_misses(ctx, lambdas, leaf_cache, stage + 1, &next, acc, budget)
-            {
-                pool.push(Job::Strategy {
-                    stage: stage + 1,
-                    state: next,
-                    acc,
-                    budget,
-                });
-            }
-        }
-    }
+    pool.open_group();
+    walk_strategy(ctx, lambdas, leaf_cache, pool, stage, x, acc, budget);
 }
 
-/// Stages the job `control_value(stage, x, u, acc, budget)` (levels from
-/// `lead` on) under `ws.lambdas` for the next [`run`] if it needs a leaf
-/// not in the cache; nothing without a pool.
+/// Stages, as one group, the leaves of `control_value(stage, x, u, acc,
+/// budget)` (levels from `lead` on); nothing without a pool. `new_group`:
+/// `false` adds them to the open group (several evaluations of which the
+/// first `+∞` ends the rest, as `fill_q`'s first pass).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gather_control<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
@@ -565,6 +489,7 @@ pub(crate) fn gather_control<D, const N: usize, const M: usize, const P: usize>(
     acc: f64,
     budget: f64,
     lead: u8,
+    new_group: bool,
 ) where
     D: SolverModel<N, M, P>,
 {
@@ -577,16 +502,12 @@ pub(crate) fn gather_control<D, const N: usize, const M: usize, const P: usize>(
     else {
         return;
     };
-    if control_misses(ctx, lambdas, leaf_cache, stage, x, u, acc, budget) {
-        pool.push(Job::Control {
-            stage,
-            state: *x,
-            u: *u,
-            acc,
-            budget,
-            lead,
-        });
+    if new_group || pool.groups == 0 {
+        pool.open_group();
     }
+    walk_control(
+        ctx, lambdas, leaf_cache, pool, stage, x, u, acc, budget, lead,
+    );
 }
 
 /// Runs the staged jobs across the pool and stores their leaves in
@@ -605,6 +526,8 @@ pub(crate) fn run<D, const N: usize, const M: usize, const P: usize>(
         batch(ctx, ws, &mut pool);
     }
     pool.staging.clear();
+    pool.groups = 0;
+    pool.group_start = 0;
     ws.pool = Some(pool);
 }
 
@@ -623,18 +546,15 @@ fn batch<D, const N: usize, const M: usize, const P: usize>(
             .write()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         std::mem::swap(&mut batch.jobs, &mut pool.staging);
-        batch.lambdas.copy_from_slice(&ws.lambdas);
+        let groups = (pool.groups as usize).min(MAX_JOBS);
+        batch.dead[..groups]
+            .iter()
+            .for_each(|d| d.store(false, Ordering::Relaxed));
     }
     shared.next.store(0, Ordering::Relaxed);
-    // The jobs are plain evaluations: no recording, no root capture.
-    let (recording, capture_root) = (ws.recording, ws.capture_root);
-    ws.recording = false;
-    ws.capture_root = false;
     shared.start.wait();
     work(ctx, ws, &shared, &mut pool.main_jobs);
     shared.end.wait();
-    ws.recording = recording;
-    ws.capture_root = capture_root;
     {
         let mut batch = shared
             .batch
@@ -660,9 +580,6 @@ fn batch<D, const N: usize, const M: usize, const P: usize>(
         ws.counts.leaf_cache_hits += c.leaf_cache_hits;
     }
     ws.parallel_steps += off_critical_path(&pool.job_steps[..count], pool.threads);
-    if std::env::var("POOL_DEBUG").is_ok() {
-        eprintln!("batch {count} jobs: {:?}", &pool.job_steps[..count]);
-    }
     // The workers' leaves into the cache, job by job in job order.
     for k in 0..count {
         let Some((w, first, end)) = pool.locate[k] else {

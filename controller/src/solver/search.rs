@@ -235,7 +235,7 @@ where
         let lambda1 = lambda_at_point(ctx, x, c);
         if ctx.nc == 1 {
             let u = ctx.controls[c as usize];
-            pool::gather_branches(ctx, ws, 0, x, &u, 0.0, best);
+            pool::gather_control(ctx, ws, 0, x, &u, 0.0, best, 0, true);
             pool::run(ctx, ws);
             let value = control_value(ctx, ws, 0, x, &u, 0.0, best);
             if value < best {

@@ -1,0 +1,145 @@
+//! The parallel solver returns what the single-thread solver returns, bit
+//! for bit: value, every `Λ`, the applied control, the status, the lower
+//! bound, `V(0)` and the worst-case scenario, for `threads = 1, 2, 4`, on
+//! cold solves over many states and along closed loops (warm start and
+//! decrease rule on), for both adversaries and `N_c = 1..3`.
+
+mod common;
+
+use common::{model, random_states};
+use controller::solver::settings::SettingsError;
+use controller::solver::{SolveResult, Solver, SolverSettings, SolverSetupError};
+use nalgebra::SVector;
+use shared::model::{BangBangDesign, Model};
+use shared::unicycle::UnicycleState;
+
+/// Everything a caller sees of a result, as bits.
+fn bits(r: &SolveResult<3, 2, 1>) -> Vec<u64> {
+    let mut out = vec![
+        r.value.to_bits(),
+        r.value_kaux.to_bits(),
+        r.optimum.to_bits(),
+        r.reference.to_bits(),
+        r.lower_bound.map_or(u64::MAX, f64::to_bits),
+        r.kept_plan as u64,
+        r.status.name().len() as u64,
+        r.status.name().as_bytes()[0] as u64,
+    ];
+    for lambda in &r.lambdas {
+        out.extend(lambda.offset.iter().map(|v| v.to_bits()));
+        out.extend(lambda.gain.iter().map(|v| v.to_bits()));
+    }
+    out.extend(r.control.iter().map(|v| v.to_bits()));
+    for (x, d) in r.predicted_states.iter().zip(&r.worst_disturbance) {
+        out.extend(x.iter().chain(d.iter()).map(|v| v.to_bits()));
+    }
+    out
+}
+
+/// Results of cold solves from `states`, then of a closed loop from each of
+/// the first `loops` states under alternating `±d_max`.
+fn run(
+    settings: &SolverSettings,
+    threads: usize,
+    states: &[UnicycleState],
+    loops: usize,
+) -> Vec<Vec<u64>> {
+    let m = model();
+    let d_max = m.params().d_max;
+    let settings = SolverSettings {
+        threads,
+        ..settings.clone()
+    };
+    let mut solver = Solver::new(m, settings).unwrap();
+    let mut out = Vec::new();
+    for x in states {
+        solver.reset_warm_start();
+        out.push(bits(solver.solve(x, None).unwrap()));
+    }
+    for (i, x0) in states.iter().take(loops).enumerate() {
+        solver.reset_warm_start();
+        let mut x = *x0;
+        for k in 0..40 {
+            if m.in_target(&x) {
+                break;
+            }
+            let r = solver.solve(&x, None).unwrap();
+            out.push(bits(r));
+            let sign = if (i + k) % 3 == 0 { -1.0 } else { 1.0 };
+            let d = SVector::from([sign * d_max]);
+            x = m.step(&x, &r.control, &d, m.params().delta).state;
+        }
+    }
+    out
+}
+
+fn assert_same(settings: SolverSettings, states: usize, loops: usize) {
+    let states = random_states(states, 23, 1.0);
+    let one = run(&settings, 1, &states, loops);
+    for threads in [2, 4] {
+        let many = run(&settings, threads, &states, loops);
+        assert_eq!(one.len(), many.len());
+        for (i, (a, b)) in one.iter().zip(&many).enumerate() {
+            assert_eq!(a, b, "threads = {threads}, solve {i}, {settings:?}");
+        }
+    }
+}
+
+#[test]
+fn the_strong_adversary_gives_the_same_results_on_any_thread_count() {
+    assert_same(SolverSettings::strong_adversary(1), 60, 2);
+    assert_same(SolverSettings::strong_adversary(2), 40, 2);
+}
+
+#[test]
+fn the_default_adversary_gives_the_same_results_on_any_thread_count() {
+    assert_same(SolverSettings::default_adversary(1), 120, 3);
+    assert_same(SolverSettings::default_adversary(2), 120, 3);
+    assert_same(SolverSettings::default_adversary(3), 40, 2);
+}
+
+#[test]
+#[ignore = "slow: strong N_c = 3 (about a minute on 2 cores)"]
+fn the_strong_adversary_with_three_stages_gives_the_same_results() {
+    assert_same(SolverSettings::strong_adversary(3), 6, 1);
+}
+
+#[test]
+fn a_thread_count_outside_the_range_is_rejected_naming_the_field() {
+    for threads in [0, 65] {
+        let settings = SolverSettings {
+            threads,
+            ..SolverSettings::default()
+        };
+        let error = Solver::new(model(), settings).unwrap_err();
+        assert_eq!(
+            error,
+            SolverSetupError::Settings(SettingsError::Threads(threads))
+        );
+        assert!(
+            error.to_string().contains(&format!("threads = {threads}")),
+            "{error}"
+        );
+    }
+}
+
+#[test]
+fn a_cloned_parallel_solver_has_its_own_pool_and_the_same_results() {
+    let m = model();
+    let settings = SolverSettings {
+        threads: 2,
+        ..SolverSettings::strong_adversary(2)
+    };
+    let mut a = Solver::new(m, settings).unwrap();
+    let mut b = a.clone();
+    for x in random_states(4, 3, 1.0) {
+        a.reset_warm_start();
+        b.reset_warm_start();
+        let ra = bits(a.solve(&x, None).unwrap());
+        let rb = bits(b.solve(&x, None).unwrap());
+        assert_eq!(ra, rb);
+    }
+    drop(a);
+    // b's pool still runs after a's is gone.
+    b.solve(&random_states(1, 8, 1.0)[0], None).unwrap();
+}
