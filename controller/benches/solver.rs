@@ -16,7 +16,7 @@
 //! with 1, 2 and all cores' threads (`-- --threads N` adds a count) and
 //! checks that every thread count returns the 1-thread results.
 //! `BENCH_FILTER=2/strong` runs only the main-table rows whose `N_c/adversary`
-//! contains the text (`BENCH_FILTER=none` skips the main table).
+//! contains the text (`BENCH_FILTER=scaling`: only the scaling table).
 
 use controller::solver::{SolveResult, Solver, SolverSettings, WithoutFastPath};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
@@ -237,7 +237,9 @@ fn main() {
         compare_fast_path(model, &cold, repeats);
     }
     // SCALING (this call and the function are left out of the baseline build)
-    scaling(model, &cold, &starts, loop_steps, repeats);
+    if filter.is_empty() || filter == "scaling" {
+        scaling(model, &cold, &starts, loop_steps, repeats);
+    }
 }
 
 fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {

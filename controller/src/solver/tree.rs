@@ -71,8 +71,8 @@ where
         lead
     };
     let mut worst_level = lead;
-    for i in 0..levels {
-        let level = (lead + i) % levels;
+    let mut level = lead;
+    for _ in 0..levels {
         let d = &ctx.branch_d[level];
         if ws.recording && ws.rec_value >= ws.rec_target {
             break; // the recording pass found the worst leaf
@@ -100,6 +100,7 @@ where
             worst_level = level;
         }
         worst = worst.max(value);
+        level = if level + 1 == levels { 0 } else { level + 1 };
     }
     ws.worst_level = worst_level as u8;
     worst
