@@ -289,4 +289,34 @@ mod tests {
         cache.begin_solve();
         assert_eq!(value(&cache, &a, 10.0), None, "a new solve forgets");
     }
+
+    #[test]
+    fn exact_entries_keep_the_whole_signal_and_a_log_replays_into_the_cache() {
+        let mut cache = LeafCache::<3>::new(4);
+        cache.begin_solve();
+        let x = State::<3>::from([0.5, -0.1, 1.0]);
+        let blocks = [0; MAX_TAIL_BLOCKS];
+        let mut log = LeafLog::<3>::new(8, 4);
+        log.push(&x, 7.0, 3.5, &blocks, &[4, 3, 2, 1, 9]);
+        log.push(&State::<3>::from([0.0, 0.0, 2.0]), 1.0, f64::INFINITY, &blocks, &[0; 4]);
+        assert_eq!(log.len(), 2);
+        for i in 0..log.len() {
+            log.store_into(i, &mut cache);
+        }
+        let Cached::Value(value, _, index) = cache.lookup(&x, 10.0) else {
+            panic!("the logged exact leaf is cached");
+        };
+        assert_eq!(value, 3.5);
+        assert_eq!(cache.signal(index), &[4, 3, 2, 1]);
+        assert!(matches!(
+            cache.lookup(&State::<3>::from([0.0, 0.0, 2.0]), 0.5),
+            Cached::Value(v, ..) if v == f64::INFINITY
+        ));
+        // Many more leaves than one set holds: the newest two of a set stay.
+        for k in 0..10_000u64 {
+            let y = State::<3>::from([k as f64, 0.0, 0.0]);
+            cache.store(&y, 9.0, 1.0, &blocks, &[1, 1, 1, 1]);
+            assert!(matches!(cache.lookup(&y, 9.0), Cached::Value(v, ..) if v == 1.0));
+        }
+    }
 }
