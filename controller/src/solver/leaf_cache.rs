@@ -298,7 +298,13 @@ mod tests {
         let blocks = [0; MAX_TAIL_BLOCKS];
         let mut log = LeafLog::<3>::new(8, 4);
         log.push(&x, 7.0, 3.5, &blocks, &[4, 3, 2, 1, 9]);
-        log.push(&State::<3>::from([0.0, 0.0, 2.0]), 1.0, f64::INFINITY, &blocks, &[0; 4]);
+        log.push(
+            &State::<3>::from([0.0, 0.0, 2.0]),
+            1.0,
+            f64::INFINITY,
+            &blocks,
+            &[0; 4],
+        );
         assert_eq!(log.len(), 2);
         for i in 0..log.len() {
             log.store_into(i, &mut cache);
