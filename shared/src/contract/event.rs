@@ -70,6 +70,9 @@ event_codes! {
     Stopping = 2 => "stopping",
     /// The plant is waiting for a controller before starting its clock.
     WaitingForController = 3 => "waiting_for_controller",
+    /// Controller: the plant's report matches the scenario (the text names
+    /// the plant, its δ, mode and x0).
+    HandshakeConfirmed = 4 => "handshake_confirmed",
     /// The plant reached `Θ`.
     TargetReached = 10 => "target_reached",
     /// The state left `X`.
@@ -104,12 +107,33 @@ event_codes! {
     WatchdogCleared = 41 => "watchdog_cleared",
     /// Plant (realtime): a sampling instant was missed.
     DeadlineOverrun = 42 => "deadline_overrun",
+    /// Controller: the sample's sequence number jumped (e.g. 9 → 71): the
+    /// plant did not publish the samples between (a stall).
+    SampleGap = 43 => "sample_gap",
+    /// Controller (realtime): no sample for [`crate::contract::handshake::STALL_INTERVALS`] δ.
+    PlantStalled = 44 => "plant_stalled",
     /// A peer process of the run died or left (iceoryx2 node liveness; the
     /// text names the role and pid).
     PeerGone = 50 => "peer_gone",
     /// A peer process of the run appeared (started or restarted; the text
     /// names the role and pid).
     PeerAppeared = 51 => "peer_appeared",
+    /// Launcher: the plant has been gone longer than the grace
+    /// ([`crate::contract::handshake::PLANT_GRACE_S`]); the run ends.
+    PlantLost = 52 => "plant_lost",
+    /// Controller: the plant's report contradicts the scenario (contract
+    /// version, mode, δ or dimension); the run is refused.
+    HandshakeMismatch = 60 => "handshake_mismatch",
+    /// Controller: a sample's `time_s` is not `sequence · δ` (the plant
+    /// samples with another δ).
+    DeltaMismatch = 61 => "delta_mismatch",
+    /// Controller: a sample's `LOCKSTEP` flag contradicts the scenario's mode.
+    ModeMismatch = 62 => "mode_mismatch",
+    /// Controller: a sample is flagged `IN_TARGET` but its state is not in Θ.
+    TargetClaimMismatch = 63 => "target_claim_mismatch",
+    /// Controller: the plant reports an x0 other than the scenario's (a
+    /// real plant starts where it stands; a warning, not a refusal).
+    X0Differs = 64 => "x0_differs",
 }
 
 /// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.
@@ -132,6 +156,20 @@ pub struct Event {
     pub text_len: u32,
     /// UTF-8 text, `text_len` bytes valid, rest zero.
     pub text: [u8; EVENT_TEXT_CAPACITY],
+}
+
+impl EventCode {
+    /// A contradiction between the plant and the scenario: the run is
+    /// refused (the launcher ends it with a non-zero exit code).
+    pub fn is_contract_mismatch(self) -> bool {
+        matches!(
+            self,
+            Self::HandshakeMismatch
+                | Self::DeltaMismatch
+                | Self::ModeMismatch
+                | Self::TargetClaimMismatch
+        )
+    }
 }
 
 impl Event {
@@ -189,6 +227,13 @@ mod tests {
             assert!(names.insert(code.name()));
         }
         assert_eq!(EventCode::from_u32(9999), None);
+    }
+
+    #[test]
+    fn contract_mismatches_are_the_60s() {
+        for &code in EventCode::ALL {
+            assert_eq!(code.is_contract_mismatch(), (60..64).contains(&(code as u32)));
+        }
     }
 
     #[test]

@@ -100,3 +100,57 @@ fn type_names_are_explicit_and_versioned() {
         ]
     );
 }
+
+#[test]
+fn scenario_announcement_layout() {
+    use super::handshake::ScenarioAnnouncement as A;
+    assert_eq!(size_of::<A>(), 264);
+    assert_eq!(align_of::<A>(), 8);
+    let offsets = [
+        (offset_of!(A, contract_version), 0),
+        (offset_of!(A, mode), 4),
+        (offset_of!(A, delta_s), 8),
+        (offset_of!(A, t_max_s), 16),
+        (offset_of!(A, watchdog_timeout_s), 24),
+        (offset_of!(A, state_dim), 32),
+        (offset_of!(A, control_dim), 36),
+        (offset_of!(A, x0), 40),
+        (offset_of!(A, target_eps1), 104),
+        (offset_of!(A, target_eps2), 112),
+        (offset_of!(A, state_radius), 120),
+        (offset_of!(A, d_max), 128),
+        (offset_of!(A, control_min), 136),
+        (offset_of!(A, control_max), 144),
+        (offset_of!(A, prediction_horizon_s), 152),
+        (offset_of!(A, formulas), 160),
+        (offset_of!(A, run_id_len), 164),
+        (offset_of!(A, run_id), 168),
+        (offset_of!(A, model), 232),
+    ];
+    for (i, (got, want)) in offsets.iter().enumerate() {
+        assert_eq!(got, want, "field {i}");
+    }
+}
+
+#[test]
+fn plant_report_layout() {
+    use super::handshake::PlantReport as R;
+    assert_eq!(size_of::<R>(), 168);
+    assert_eq!(align_of::<R>(), 8);
+    let offsets = [
+        (offset_of!(R, contract_version), 0),
+        (offset_of!(R, mode), 4),
+        (offset_of!(R, delta_s), 8),
+        (offset_of!(R, x0), 16),
+        (offset_of!(R, state_dim), 80),
+        (offset_of!(R, kind), 84),
+        (offset_of!(R, pid), 88),
+        (offset_of!(R, name_len), 92),
+        (offset_of!(R, name), 96),
+        (offset_of!(R, disturbance), 128),
+        (offset_of!(R, watchdog_timeout_s), 160),
+    ];
+    for (i, (got, want)) in offsets.iter().enumerate() {
+        assert_eq!(got, want, "field {i}");
+    }
+}

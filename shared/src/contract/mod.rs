@@ -36,6 +36,7 @@
 //! ```
 
 mod event;
+pub mod handshake;
 pub mod liveness;
 mod names;
 mod payloads;
@@ -52,4 +53,7 @@ pub use payloads::{
     CONTROL_CAPACITY, DISTURBANCE_CAPACITY, LAMBDA_CAPACITY, PREDICTION_CAPACITY,
     SOLVE_STATUS_CAPACITY, STATE_CAPACITY,
 };
-pub use qos::{Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS};
+pub use handshake::{PlantReport, ScenarioAnnouncement, CONTRACT_VERSION};
+pub use qos::{
+    Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, HANDSHAKE_QOS, STATE_QOS,
+};

@@ -64,6 +64,12 @@ pub struct ServiceNames {
     pub ground_truth: String,
     /// `mmpc/<run_id>/events` — [`super::Event`], any process.
     pub events: String,
+    /// `mmpc/<run_id>/scenario`: the run's [`super::ScenarioAnnouncement`]
+    /// (the handshake; published by the controller, history 1).
+    pub scenario: String,
+    /// `mmpc/<run_id>/plant/report`: the plant's [`super::PlantReport`]
+    /// (its confirmation of the handshake, history 1).
+    pub plant_report: String,
 }
 
 impl ServiceNames {
@@ -78,6 +84,8 @@ impl ServiceNames {
             diagnostics: name("controller/diagnostics"),
             ground_truth: name("plant/ground_truth"),
             events: name("events"),
+            scenario: name("scenario"),
+            plant_report: name("plant/report"),
         })
     }
 

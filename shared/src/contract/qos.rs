@@ -87,3 +87,15 @@ pub const EVENTS_QOS: Qos = Qos {
     max_notifiers: 8,
     max_listeners: 8,
 };
+
+/// The scenario announcement and the plant report (the handshake): history
+/// 1, so a process that joins late still reads the one value.
+pub const HANDSHAKE_QOS: Qos = Qos {
+    history_size: 1,
+    subscriber_max_buffer_size: 16,
+    max_publishers: 2,
+    max_subscribers: 8,
+    max_nodes: 12,
+    max_notifiers: 4,
+    max_listeners: 8,
+};
