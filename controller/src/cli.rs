@@ -9,7 +9,7 @@ use anyhow::Context;
 use clap::Args;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::create_run_node;
-use shared::contract::ServiceNames;
+use shared::contract::{ScenarioAnnouncement, ServiceNames};
 use shared::scenario::{BadInput, Scenario, ScenarioAdversary, ScenarioPolicy};
 use shared::unicycle::Unicycle;
 use std::path::PathBuf;
@@ -57,6 +57,7 @@ pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
         policy,
         model,
         Liveness::new(&node, &scenario.run_id),
+        ScenarioAnnouncement::from_scenario(&scenario),
     );
     controller.run()?;
     Ok(ExitCode::SUCCESS)

@@ -14,16 +14,20 @@
 //! make this process panic or exit.
 
 mod diagnostics;
+mod intake;
 mod screen;
 
+pub use intake::{Action, Intake, Origin};
 pub use screen::{screen, Rejection, SequenceTracker};
 
 use crate::policy::{Policy, PolicyError};
+use shared::contract::handshake::STALL_INTERVALS;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
-    Command, Diagnostics, Event, EventCode, EventLevel, EventSource, ServiceNames, StateSample,
-    COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, STATE_QOS,
+    Command, Diagnostics, Event, EventCode, EventLevel, EventSource, PlantReport,
+    ScenarioAnnouncement, ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS,
+    HANDSHAKE_QOS, STATE_QOS,
 };
 use shared::unicycle::Unicycle;
 use std::time::{Duration, Instant};
@@ -42,20 +46,30 @@ pub struct ControllerPorts {
     pub diagnostics: Sender<Diagnostics>,
     /// Events out.
     pub events: Sender<Event>,
+    /// The plant's handshake report in.
+    pub plant_report: Receiver<PlantReport>,
+    /// The run's scenario out (the handshake).
+    pub scenario: Sender<ScenarioAnnouncement>,
 }
 
 impl ControllerPorts {
-    /// Opens the controller's services (state subscriber first).
+    /// Opens the controller's services: the report and state subscribers
+    /// first, the scenario publisher last, so a plant that has read the
+    /// scenario knows its report and samples are read.
     pub fn open(node: &IpcNode, names: &ServiceNames) -> Result<Self, PortOpenError> {
+        let plant_report = Receiver::open(node, &names.plant_report, &HANDSHAKE_QOS)?;
         let state = Receiver::open(node, &names.state, &STATE_QOS)?;
         let events = Sender::open(node, &names.events, &EVENTS_QOS)?;
         let diagnostics = Sender::open(node, &names.diagnostics, &DIAGNOSTICS_QOS)?;
         let command = Sender::open(node, &names.command, &COMMAND_QOS)?;
+        let scenario = Sender::open(node, &names.scenario, &HANDSHAKE_QOS)?;
         Ok(Self {
             state,
             command,
             diagnostics,
             events,
+            plant_report,
+            scenario,
         })
     }
 }
@@ -71,123 +85,155 @@ pub struct ControllerCounters {
     pub skipped: u64,
 }
 
-/// The controller: policy, ports and sequence tracking.
+/// The controller: policy, ports and sample intake.
 pub struct Controller<'a> {
     node: &'a IpcNode,
     ports: ControllerPorts,
     policy: Policy<Unicycle>,
-    model: Unicycle,
-    tracker: SequenceTracker,
+    intake: Intake,
+    announcement: ScenarioAnnouncement,
     counters: ControllerCounters,
     commands_sent: u64,
     diagnostics: Diagnostics,
     liveness: Liveness,
+    /// A new plant node appeared and no restart has used that yet.
+    new_plant: bool,
     /// The launcher that started this run died or left: stop like on SIGTERM.
     launcher_gone: bool,
+    actions: Vec<Action>,
+    /// The last command sent: the sequence it answers, and whether a stop.
+    last_answer: Option<(u64, bool)>,
+    /// When the newest sample arrived (realtime stall detection).
+    last_arrival: Option<Instant>,
+    stalled: bool,
+    final_seen: bool,
+}
+
+/// Checks the run's peers: reports each change as an event, notes a new
+/// plant node (`new_plant`) and a gone launcher.
+fn check_peers(
+    liveness: &mut Liveness,
+    events: &Sender<Event>,
+    new_plant: &mut bool,
+    launcher_gone: &mut bool,
+) {
+    match liveness.check() {
+        Ok(changes) => {
+            for change in changes {
+                *new_plant |= !change.is_gone() && change.role() == "plant";
+                *launcher_gone |= change.is_gone() && change.role() == "launcher";
+                let _ = events.send(change.event(EventSource::Controller, f64::NAN, u64::MAX));
+            }
+        }
+        Err(error) => {
+            let _ = events.send(Event::new(
+                EventSource::Controller,
+                EventLevel::Warn,
+                EventCode::PeerGone,
+                f64::NAN,
+                u64::MAX,
+                &error.to_string(),
+            ));
+        }
+    }
 }
 
 impl<'a> Controller<'a> {
-    /// A controller over open ports.
+    /// A controller over open ports, planning with the scenario
+    /// `announcement` describes (it is published at [`Controller::run`]
+    /// and every sample is checked against it).
     pub fn new(
         node: &'a IpcNode,
         ports: ControllerPorts,
         policy: Policy<Unicycle>,
         model: Unicycle,
         liveness: Liveness,
+        announcement: ScenarioAnnouncement,
     ) -> Self {
+        let mut intake = Intake::new(model);
+        intake.expect(announcement);
         Self {
             node,
             ports,
             policy,
-            model,
-            tracker: SequenceTracker::default(),
+            intake,
+            announcement,
             counters: ControllerCounters::default(),
             commands_sent: 0,
             diagnostics: Diagnostics::empty(0, 0.0),
             liveness,
+            new_plant: false,
             launcher_gone: false,
+            actions: Vec::with_capacity(16),
+            last_answer: None,
+            last_arrival: None,
+            stalled: false,
+            final_seen: false,
         }
     }
 
-    /// Checks the run's peers (if due, or at once with `force`), reports
-    /// each change as an event and removes dead peers' stale resources.
-    /// When a new plant appears (a restarted plant numbers its samples from
-    /// 0 again) the sequence tracker starts afresh; returns whether it did.
-    fn check_peers(&mut self, force: bool) -> bool {
-        if !force && !self.liveness.due(Instant::now()) {
-            return false;
-        }
-        let mut plant_appeared = false;
-        let result = self.liveness.check().map(|changes| {
-            for change in changes {
-                plant_appeared |= !change.is_gone() && change.role() == "plant";
-                self.launcher_gone |= change.is_gone() && change.role() == "launcher";
-                let event = change.event(EventSource::Controller, f64::NAN, u64::MAX);
-                let _ = self.ports.events.send(event);
-            }
-        });
-        if let Err(error) = result {
-            let text = error.to_string();
-            self.event(
-                EventLevel::Warn,
-                EventCode::PeerGone,
-                f64::NAN,
-                u64::MAX,
-                &text,
-            );
-        }
-        if plant_appeared {
-            self.tracker = SequenceTracker::default();
-        }
-        plant_appeared
-    }
-
-    /// Runs until a termination signal; then sends a stop command
-    /// answering the last sample seen.
+    /// Runs until a termination signal; then answers what is still queued
+    /// (a final sample with its stop, anything else with a stop of reason
+    /// `stopping`) and stops the plant.
     pub fn run(&mut self) -> Result<ControllerCounters, PortIoError> {
+        self.ports.scenario.send(self.announcement)?;
         self.event(
             EventLevel::Info,
             EventCode::Started,
             f64::NAN,
             u64::MAX,
-            "controller started",
+            "controller started; scenario announced",
         );
+        let stall_after =
+            Duration::from_secs_f64((STALL_INTERVALS * self.announcement.delta_s).max(1e-3));
         loop {
-            let mut newest: Option<(StateSample, Instant)> = None;
-            while let Some(sample) = self.ports.state.receive()? {
-                let received = Instant::now();
-                let mut verdict = screen(&sample, &mut self.tracker, &self.model);
-                if matches!(
-                    verdict,
-                    Err(Rejection::OutOfOrder { .. } | Rejection::Repeated(_))
-                ) && self.check_peers(true)
-                {
-                    // A restarted plant: its samples count from 0 again.
-                    newest = None;
-                    verdict = screen(&sample, &mut self.tracker, &self.model);
+            self.drain(false)?;
+            if self.liveness.due(Instant::now()) {
+                check_peers(
+                    &mut self.liveness,
+                    &self.ports.events,
+                    &mut self.new_plant,
+                    &mut self.launcher_gone,
+                );
+                // A plant or recorder that opened the scenario later gets
+                // the history.
+                let _ = self.ports.scenario.update_connections();
+            }
+            let mut wait = IDLE_WAIT;
+            if let (false, Some(at)) = (self.announcement.lockstep(), self.last_arrival) {
+                let silent = at.elapsed();
+                if silent >= stall_after && !self.stalled && !self.final_seen {
+                    self.stalled = true;
+                    let last = self.intake.last().unwrap_or(u64::MAX);
+                    self.event(
+                        EventLevel::Warn,
+                        EventCode::PlantStalled,
+                        last as f64 * self.announcement.delta_s,
+                        last,
+                        &format!(
+                            "no sample for {:.3} s (> {STALL_INTERVALS} δ) after sample {last}",
+                            silent.as_secs_f64()
+                        ),
+                    );
                 }
-                match verdict {
-                    Ok(()) => {
-                        if newest.replace((sample, received)).is_some() {
-                            self.counters.skipped += 1;
-                        }
-                    }
-                    Err(rejection) => self.reject(&sample, rejection, received)?,
+                if !self.stalled {
+                    wait = wait.min(stall_after.saturating_sub(silent) + Duration::from_millis(1));
                 }
             }
-            if let Some((sample, received)) = newest {
-                self.decide(&sample, received)?;
-            }
-            self.check_peers(false);
-            let _ = self.ports.state.wait(IDLE_WAIT);
+            let _ = self.ports.state.wait(wait);
             if self.launcher_gone || self.node.wait(Duration::ZERO).is_err() {
                 break;
             }
         }
-        if let Some(last) = self.tracker.last() {
-            let mut stop = Command::stop(last, 2, EventCode::Stopping as u32);
-            stop.command_sequence = self.commands_sent;
-            self.ports.command.send(stop)?;
+        // Issue 12: a final sample that arrived with the signal must still
+        // get its answer, not a stop for the sample before it.
+        self.drain(true)?;
+        if let Some(last) = self.intake.last() {
+            if self.last_answer != Some((last, true)) {
+                let mut stop = Command::stop(last, 2, EventCode::Stopping as u32);
+                stop.command_sequence = self.commands_sent;
+                self.ports.command.send(stop)?;
+            }
         }
         self.event(
             EventLevel::Info,
@@ -202,17 +248,142 @@ impl<'a> Controller<'a> {
         Ok(self.counters)
     }
 
+    /// Checks the plant's reports against the announcement.
+    fn drain_reports(&mut self) -> Result<(), PortIoError> {
+        while let Some(report) = self.ports.plant_report.receive()? {
+            match self.announcement.compare(&report) {
+                Ok(warning) => {
+                    self.event(
+                        EventLevel::Info,
+                        EventCode::HandshakeConfirmed,
+                        f64::NAN,
+                        u64::MAX,
+                        &report.describe(),
+                    );
+                    if let Some(text) = warning {
+                        self.event(EventLevel::Warn, EventCode::X0Differs, 0.0, 0, &text);
+                    }
+                }
+                Err(mismatch) => {
+                    self.intake.refuse(EventCode::HandshakeMismatch);
+                    self.event(
+                        EventLevel::Error,
+                        EventCode::HandshakeMismatch,
+                        f64::NAN,
+                        u64::MAX,
+                        &format!("run refused: {mismatch} (plant '{}')", report.name()),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Drains the state subscriber: answers every rejected sample at once,
+    /// then decides the newest accepted one (or, when `stopping`, answers it
+    /// with a stop of reason `stopping`).
+    fn drain(&mut self, stopping: bool) -> Result<(), PortIoError> {
+        self.drain_reports()?;
+        let mut pending_at = None;
+        while let Some((sample, origin)) = self.ports.state.receive_with_origin()? {
+            let received = Instant::now();
+            self.last_arrival = Some(received);
+            self.stalled = false;
+            self.final_seen |= sample.has(shared::contract::state_flags::FINAL);
+            let mut actions = std::mem::take(&mut self.actions);
+            let had_pending = pending_at.is_some();
+            {
+                let (liveness, events) = (&mut self.liveness, &self.ports.events);
+                let (new_plant, launcher_gone) = (&mut self.new_plant, &mut self.launcher_gone);
+                let mut appeared = || {
+                    check_peers(liveness, events, new_plant, launcher_gone);
+                    std::mem::take(new_plant)
+                };
+                self.intake
+                    .offer(sample, origin, &mut appeared, &mut |a| actions.push(a));
+            }
+            for action in actions.drain(..) {
+                self.act(action, received)?;
+            }
+            self.actions = actions;
+            if self.intake_has_pending(&sample) {
+                if had_pending {
+                    self.counters.skipped += 1;
+                }
+                pending_at = Some(received);
+            }
+        }
+        if let Some(sample) = self.intake.take_pending() {
+            let received = pending_at.unwrap_or_else(Instant::now);
+            if stopping {
+                let stop = Command::stop(sample.sequence, 2, EventCode::Stopping as u32);
+                self.send_command(stop, received)?;
+            } else {
+                self.decide(&sample, received)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn intake_has_pending(&mut self, sample: &StateSample) -> bool {
+        // `take_pending` + put back is avoided: peek by sequence.
+        self.intake
+            .pending_sequence()
+            .is_some_and(|k| k == sample.sequence)
+    }
+
+    fn act(&mut self, action: Action, received: Instant) -> Result<(), PortIoError> {
+        match action {
+            Action::Stop(sample, rejection) => self.reject(&sample, rejection, received),
+            Action::Note(sample, rejection) => {
+                self.counters.rejected += 1;
+                self.event(
+                    EventLevel::Warn,
+                    rejection.code(),
+                    sample.time_s,
+                    sample.sequence,
+                    &format!(
+                        "sample {}: {rejection}; already answered, not answered again",
+                        sample.sequence
+                    ),
+                );
+                Ok(())
+            }
+            Action::Gap { from, to, time_s } => {
+                self.event(
+                    EventLevel::Warn,
+                    EventCode::SampleGap,
+                    time_s,
+                    to,
+                    &format!(
+                        "sequence {from} -> {to}: {} samples never arrived ({:.3} s of plant time)",
+                        to - from - 1,
+                        (to - from - 1) as f64 * self.announcement.delta_s
+                    ),
+                );
+                Ok(())
+            }
+        }
+    }
+
     fn send_command(&mut self, mut command: Command, received: Instant) -> Result<(), PortIoError> {
         command.command_sequence = self.commands_sent;
         command.compute_time_us = received.elapsed().as_secs_f64() * 1e6;
         self.ports.command.send(command)?;
         self.commands_sent += 1;
+        self.last_answer = Some((
+            command.answers_sequence,
+            command.status == shared::contract::command_status::STOP,
+        ));
         Ok(())
     }
 
     /// Answers a rejected sample with a stop command and a named event. A
     /// final sample (`FINAL` flag) is "rejected" as an info event: the run
-    /// is over and the plant's last command must be a stop.
+    /// is over and the plant's last command must be a stop. A contract
+    /// mismatch is an error event (the launcher ends the run on it); the
+    /// event goes out before the stop, so whoever sees the stop can already
+    /// read why.
     fn reject(
         &mut self,
         sample: &StateSample,
@@ -220,9 +391,11 @@ impl<'a> Controller<'a> {
         received: Instant,
     ) -> Result<(), PortIoError> {
         let code = rejection.code();
-        self.send_command(Command::stop(sample.sequence, 2, code as u32), received)?;
         let level = if rejection.is_final() {
             EventLevel::Info
+        } else if code.is_contract_mismatch() && !matches!(rejection, Rejection::Refused(_)) {
+            self.counters.rejected += 1;
+            EventLevel::Error
         } else {
             self.counters.rejected += 1;
             EventLevel::Warn
@@ -237,7 +410,7 @@ impl<'a> Controller<'a> {
                 sample.sequence
             ),
         );
-        Ok(())
+        self.send_command(Command::stop(sample.sequence, 2, code as u32), received)
     }
 
     fn decide(&mut self, sample: &StateSample, received: Instant) -> Result<(), PortIoError> {

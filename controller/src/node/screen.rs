@@ -66,6 +66,27 @@ pub enum Rejection {
     Final(u32),
     /// The policy failed on the sample.
     Policy(String),
+    /// The `LOCKSTEP` flag contradicts the announced mode.
+    ModeMismatch {
+        /// Whether the sample carried `LOCKSTEP`.
+        lockstep_flag: bool,
+    },
+    /// `time_s` is not `sequence · δ`.
+    DeltaMismatch {
+        /// The sample's.
+        time_s: f64,
+        /// `sequence · δ`.
+        expected: f64,
+    },
+    /// `IN_TARGET` is set but the state is not in Θ.
+    TargetClaim,
+    /// The run was refused (a contract mismatch); every sample is stopped.
+    Refused(EventCode),
+    /// Another publisher's sample took the place of this pending one.
+    Superseded {
+        /// The sequence number that took its place.
+        by: u64,
+    },
 }
 
 impl Rejection {
@@ -83,6 +104,11 @@ impl Rejection {
             }
             Self::Final(_) => EventCode::TimeLimit,
             Self::Policy(_) => EventCode::PolicyFailed,
+            Self::ModeMismatch { .. } => EventCode::ModeMismatch,
+            Self::DeltaMismatch { .. } => EventCode::DeltaMismatch,
+            Self::TargetClaim => EventCode::TargetClaimMismatch,
+            Self::Refused(code) => *code,
+            Self::Superseded { .. } => EventCode::PeerAppeared,
         }
     }
 
@@ -111,6 +137,31 @@ impl std::fmt::Display for Rejection {
             Self::OutsideX => write!(f, "{name}: the state is outside X"),
             Self::Final(flags) => write!(f, "{name}: final sample (flags {flags:#x})"),
             Self::Policy(text) => write!(f, "{name}: {text}"),
+            Self::ModeMismatch { lockstep_flag: true } => write!(
+                f,
+                "{name}: the sample is flagged LOCKSTEP but the run is realtime"
+            ),
+            Self::ModeMismatch { lockstep_flag: false } => write!(
+                f,
+                "{name}: the sample is not flagged LOCKSTEP but the run is lockstep"
+            ),
+            Self::DeltaMismatch { time_s, expected } => write!(
+                f,
+                "{name}: time_s = {time_s} s, but sequence · δ = {expected} s (the plant samples with another δ)"
+            ),
+            Self::TargetClaim => write!(
+                f,
+                "{name}: flagged IN_TARGET, but the state is not in Θ (‖(x, y)‖ ≤ ε1 and |θ| ≤ ε2)"
+            ),
+            Self::Refused(code) => write!(
+                f,
+                "the run was refused ({}): every sample is answered with a stop",
+                code.name()
+            ),
+            Self::Superseded { by } => write!(
+                f,
+                "{name}: another publisher's sample {by} arrived while this one was pending"
+            ),
         }
     }
 }

@@ -232,7 +232,10 @@ mod tests {
     #[test]
     fn contract_mismatches_are_the_60s() {
         for &code in EventCode::ALL {
-            assert_eq!(code.is_contract_mismatch(), (60..64).contains(&(code as u32)));
+            assert_eq!(
+                code.is_contract_mismatch(),
+                (60..64).contains(&(code as u32))
+            );
         }
     }
 

@@ -508,8 +508,11 @@ pub fn read_announcement(
         name: run_id.to_string(),
         reason: e.to_string(),
     })?;
-    let receiver =
-        super::ports::Receiver::<ScenarioAnnouncement>::open(node, &names.scenario, &HANDSHAKE_QOS)?;
+    let receiver = super::ports::Receiver::<ScenarioAnnouncement>::open(
+        node,
+        &names.scenario,
+        &HANDSHAKE_QOS,
+    )?;
     let deadline = std::time::Instant::now() + timeout;
     loop {
         let mut newest = None;

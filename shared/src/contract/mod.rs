@@ -47,13 +47,13 @@ mod qos;
 mod layout;
 
 pub use event::{Event, EventCode, EventLevel, EventSource, EVENT_TEXT_CAPACITY};
+pub use handshake::{PlantReport, ScenarioAnnouncement, CONTRACT_VERSION};
 pub use names::{validate_run_id, RunIdError, ServiceNames, RUN_ID_MAX_LEN, SERVICE_ROOT};
 pub use payloads::{
     command_status, state_flags, Command, Diagnostics, DimensionError, GroundTruth, StateSample,
     CONTROL_CAPACITY, DISTURBANCE_CAPACITY, LAMBDA_CAPACITY, PREDICTION_CAPACITY,
     SOLVE_STATUS_CAPACITY, STATE_CAPACITY,
 };
-pub use handshake::{PlantReport, ScenarioAnnouncement, CONTRACT_VERSION};
 pub use qos::{
     Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, HANDSHAKE_QOS, STATE_QOS,
 };

@@ -394,6 +394,19 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         }
     }
 
+    /// Like [`Receiver::receive`], plus the id of the publisher that sent
+    /// the value (unique per publisher port, so a restarted plant's samples
+    /// are told from a stale copy of the old plant's).
+    pub fn receive_with_origin(&self) -> Result<Option<(T, u128)>, PortIoError> {
+        match self.subscriber.receive() {
+            Ok(sample) => Ok(sample.map(|s| (*s.payload(), s.header().publisher_id().value()))),
+            Err(e) => Err(PortIoError::Receive {
+                name: self.name.clone(),
+                reason: reason(e),
+            }),
+        }
+    }
+
     /// Sleeps until a publisher notifies or `timeout` passes. Returns
     /// early (with or without an error) on a termination signal, so the
     /// caller must check for termination after each call.
