@@ -12,6 +12,9 @@ pub const NOT_REACHED: u8 = 3;
 pub const LEFT_X: u8 = 4;
 /// `replay`: ran, and some new command differs from the recorded one.
 pub const COMMANDS_DIFFER: u8 = 5;
+/// `run`: the plant contradicts the scenario (handshake or a sample's
+/// claim: δ, mode, Θ); the run was refused and stopped.
+pub const CONTRACT_MISMATCH: u8 = 6;
 
 /// A bad-input error: the message names the flag or key and the value.
 /// The same type the process roles (`plant`, `controller`) raise, so every

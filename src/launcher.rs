@@ -25,10 +25,12 @@ use anyhow::Context;
 use children::ChildProcess;
 use progress::Progress;
 use serde::Serialize;
+use shared::contract::handshake::{FINAL_ANSWER_TIMEOUT_S, PLANT_GRACE_S};
+use shared::contract::liveness::Liveness;
 use shared::contract::ports::{
     create_run_node, port_counts, sleep, termination_signal, Termination,
 };
-use shared::contract::{state_flags, ServiceNames, StateSample, STATE_QOS};
+use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -138,13 +140,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
     if !args.json && !args.quiet {
+        // The controller's side; what the plant does is printed from its
+        // handshake report when it arrives.
         println!(
-            "run {}: {:?} mode, policy {:?}, x0 = {:?}, disturbance {}, t-max {} s",
+            "run {}: the controller plans {:?} mode, δ = {} s, policy {:?}, t-max {} s; waiting for the plant's report",
             scenario.run_id,
             scenario.mode,
+            params.delta,
             scenario.policy,
-            scenario.x0,
-            scenario.disturbance,
             scenario.t_max
         );
     }
@@ -158,7 +161,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     )?;
 
     let (plant_status, controller_status, recorder_status) = match outcome {
-        Watched::Interrupted(_) => {
+        Watched::Interrupted(_) | Watched::Refused(_) => {
             // Stop the controller first: on SIGTERM it answers the last
             // sample with a stop command, which the plant holds (and the
             // realtime watchdog holds u = 0 anyway once commands stop).
@@ -222,6 +225,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         Watched::Finished if summary.left_x => exit::LEFT_X,
         Watched::Finished => exit::NOT_REACHED,
         Watched::Interrupted(signal) => signal.exit_code(),
+        Watched::Refused(_) => exit::CONTRACT_MISMATCH,
         Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
     }))
 }
@@ -270,6 +274,8 @@ enum Watched {
     ChildFailed(String),
     /// No final sample within the wall-clock limit.
     TimedOut,
+    /// The plant contradicts the scenario (a contract mismatch event).
+    Refused(String),
 }
 
 fn watch(
@@ -284,9 +290,34 @@ fn watch(
         shared::scenario::ClockMode::Lockstep => (scenario.t_max * 20.0).max(120.0),
     });
     let start = Instant::now();
+    let mut liveness = Liveness::new(node, &scenario.run_id);
+    let mut plant_gone_since: Option<(Instant, String)> = None;
+    let grace = Duration::from_secs_f64(PLANT_GRACE_S);
     loop {
         if progress.step(Duration::from_millis(100))? {
-            return Ok(Watched::Finished);
+            return Ok(finish(progress)?);
+        }
+        if let Some(why) = &progress.refusal {
+            return Ok(Watched::Refused(why.clone()));
+        }
+        if liveness.due(Instant::now()) {
+            if let Ok(changes) = liveness.check() {
+                for change in changes.iter().filter(|c| c.role() == "plant") {
+                    if change.is_gone() {
+                        let text = change.event(EventSource::Launcher, f64::NAN, 0);
+                        plant_gone_since.get_or_insert((Instant::now(), text.text().to_string()));
+                    } else {
+                        plant_gone_since = None;
+                    }
+                }
+            }
+        }
+        if let Some((since, why)) = &plant_gone_since {
+            if since.elapsed() >= grace {
+                return Ok(Watched::ChildFailed(format!(
+                    "plant_lost: the plant is gone ({why}) and no plant came back within {PLANT_GRACE_S} s"
+                )));
+            }
         }
         if let Some(signal) = termination_signal(node) {
             return Ok(Watched::Interrupted(signal));
@@ -300,7 +331,7 @@ fn watch(
             if let Some(status) = plant.poll() {
                 // The final sample may still be in flight: one last drain.
                 if progress.step(Duration::from_millis(50))? {
-                    return Ok(Watched::Finished);
+                    return Ok(finish(progress)?);
                 }
                 return Ok(Watched::ChildFailed(format!(
                     "plant exited early ({status})"
@@ -311,6 +342,24 @@ fn watch(
             return Ok(Watched::TimedOut);
         }
     }
+}
+
+/// After the final sample: waits (up to [`FINAL_ANSWER_TIMEOUT_S`]) for the
+/// controller's answer to it, so the controller is never stopped before it
+/// has answered the final sample (issue 12), then looks for a refusal (a
+/// false `IN_TARGET` claim is found on the final sample itself).
+fn finish(progress: &mut Progress) -> anyhow::Result<Watched> {
+    let deadline = Instant::now() + Duration::from_secs_f64(FINAL_ANSWER_TIMEOUT_S);
+    let last = progress.last_sample.map(|s| s.sequence);
+    while last.is_some_and(|k| progress.answered.is_none_or(|a| a < k)) && Instant::now() < deadline
+    {
+        progress.step(Duration::from_millis(10))?;
+    }
+    progress.step(Duration::ZERO)?;
+    Ok(match &progress.refusal {
+        Some(why) => Watched::Refused(why.clone()),
+        None => Watched::Finished,
+    })
 }
 
 fn print_summary(summary: &RunSummary, outcome: &Watched) {
@@ -329,6 +378,7 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
         ),
         Watched::ChildFailed(why) => println!("failed: {why}"),
         Watched::TimedOut => println!("failed: no final sample within the wall-clock limit"),
+        Watched::Refused(why) => println!("refused: {why}; every sample was answered with a stop"),
     }
     if let Some(x) = &summary.x_final {
         println!("final state = {x:.4?}");

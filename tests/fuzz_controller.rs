@@ -41,6 +41,8 @@ enum Expect {
     Decide,
     /// A `STOP` command with this reason and one event of this code.
     Stop(EventCode),
+    /// No command (the number is answered already), one event of this code.
+    Note(EventCode),
 }
 
 /// One generated sample.
@@ -57,6 +59,8 @@ struct Generator {
     radius: f64,
     /// Last sequence number that passed the order check.
     last: Option<u64>,
+    /// δ of the scenario: `time_s = k δ` (the handshake's check).
+    delta: f64,
 }
 
 const KINDS: &[&str] = &[
@@ -100,7 +104,8 @@ impl Generator {
     }
 
     fn sample(&mut self, sequence: u64, state: [f64; 3], flags: u32) -> StateSample {
-        let mut s = StateSample::new(sequence, sequence as f64 * 0.01, &state, flags).unwrap();
+        let mut s =
+            StateSample::new(sequence, sequence as f64 * self.delta, &state, flags).unwrap();
         s.overruns = self.rng.next_u64();
         s
     }
@@ -117,13 +122,13 @@ impl Generator {
         };
         let harmless = self
             .rng
-            .pick(&[0, state_flags::LOCKSTEP, state_flags::WATCHDOG]);
+            .pick(&[0, state_flags::STOPPED, state_flags::WATCHDOG]);
         let (sample, expect) = match (kind, self.last) {
             ("repeated", Some(last)) => {
                 let x = self.inside_x();
                 (
                     self.sample(last, x, 0),
-                    Expect::Stop(EventCode::SampleRepeated),
+                    Expect::Note(EventCode::SampleRepeated),
                 )
             }
             ("out_of_order", Some(last)) if last > 0 => {
@@ -183,7 +188,9 @@ impl Generator {
                 (self.sample(k, x, flags), Expect::Decide)
             }
             "good_unknown_flags" => {
-                let bits = (self.rng.next_u64() as u32) & !state_flags::FINAL;
+                // Not the flags the handshake checks (mode, Θ claim).
+                let checked = state_flags::FINAL | state_flags::IN_TARGET | state_flags::LOCKSTEP;
+                let bits = (self.rng.next_u64() as u32) & !checked;
                 (self.sample(k, x, bits), Expect::Decide)
             }
             "good_huge_theta" => {
@@ -218,6 +225,10 @@ impl Generator {
                     (state_flags::LEFT_X, EventCode::LeftStateConstraint),
                     (state_flags::TIME_LIMIT, EventCode::TimeLimit),
                 ]);
+                if bits == state_flags::IN_TARGET {
+                    // A true claim: the state is in Θ.
+                    x = [0.01, -0.02, 0.1];
+                }
                 let s = self.sample(k, x, state_flags::FINAL | bits);
                 (s, stop(code))
             }
@@ -300,6 +311,7 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
         rng: Rng::new(seed),
         radius: scenario.params().radius,
         last: None,
+        delta: scenario.params().delta,
     };
     let mut sent = 0;
     let mut tally = Tally::default();
@@ -313,6 +325,7 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
             gen.last = Some(k);
             let mut sample = case.sample;
             sample.sequence = k;
+            sample.time_s = k as f64 * gen.delta;
             tally.add("good_near_u64_max");
             exchange(
                 &states,
@@ -336,7 +349,10 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
     // Still alive, and a good sample gets a real command.
     let last = Case {
         kind: "good",
-        sample: StateSample::new(gen.fresh(), 1.0, &[0.5, 0.0, 1.0], 0).unwrap(),
+        sample: {
+            let k = gen.fresh();
+            StateSample::new(k, k as f64 * gen.delta, &[0.5, 0.0, 1.0], 0).unwrap()
+        },
         expect: Expect::Decide,
     };
     exchange(&states, &commands, &events, &mut reference, &[last]);
@@ -370,8 +386,15 @@ fn exchange(
     }
     // Commands may come in another order than the samples (the decided one
     // after the rejections of its drain), so match them by sequence number.
-    let mut answers = collect(commands, burst.len(), WAIT);
+    let answered = burst
+        .iter()
+        .filter(|c| !matches!(c.expect, Expect::Note(_)))
+        .count();
+    let mut answers = collect(commands, answered, WAIT);
     for case in burst {
+        if matches!(case.expect, Expect::Note(_)) {
+            continue;
+        }
         let s = &case.sample;
         let position = answers
             .iter()
@@ -395,7 +418,7 @@ fn exchange(
     let mut expected: Vec<(u64, u32)> = burst
         .iter()
         .filter_map(|case| match case.expect {
-            Expect::Stop(code) => Some((case.sample.sequence, code as u32)),
+            Expect::Stop(code) | Expect::Note(code) => Some((case.sample.sequence, code as u32)),
             Expect::Decide => None,
         })
         .collect();
@@ -417,6 +440,7 @@ fn matches_expectation(command: &Command, case: &Case) -> bool {
         Expect::Stop(code) => {
             command.status == command_status::STOP && command.reason == code as u32
         }
+        Expect::Note(_) => false,
     }
 }
 

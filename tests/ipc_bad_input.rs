@@ -33,8 +33,10 @@ fn controller_rejects_bad_samples_with_named_events_and_stop_commands() {
     ]);
     wait_until("the controller", WAIT, || peers(&node, &names).1 > 0);
 
-    let good = |k: u64| StateSample::new(k, k as f64 * 0.01, &[0.5, 0.0, 1.0], 0).unwrap();
-    let with = |k: u64, x: [f64; 3]| StateSample::new(k, 0.0, &x, 0).unwrap();
+    // time_s = k δ, as the handshake requires (another δ is refused).
+    let delta = shared::scenario::Scenario::default().params().delta;
+    let good = |k: u64| StateSample::new(k, k as f64 * delta, &[0.5, 0.0, 1.0], 0).unwrap();
+    let with = |k: u64, x: [f64; 3]| StateSample::new(k, k as f64 * delta, &x, 0).unwrap();
     let mut wrong_dim = good(9);
     wrong_dim.state_dim = 7;
     let cases: Vec<(StateSample, Option<EventCode>)> = vec![
@@ -60,6 +62,17 @@ fn controller_rejects_bad_samples_with_named_events_and_stop_commands() {
     ];
     for (sample, rejection) in cases {
         states.send(sample).unwrap();
+        if rejection == Some(EventCode::SampleRepeated) {
+            // Sample 4 has its answer already: an event, no second command.
+            let event = loop {
+                let e = next(&events, WAIT).expect("no event");
+                if e.event_code() == Some(EventCode::SampleRepeated) {
+                    break e;
+                }
+            };
+            assert_eq!(event.sequence, 4);
+            continue;
+        }
         let command = next(&commands, WAIT).expect("no answer");
         assert_eq!(command.answers_sequence, sample.sequence);
         match rejection {
@@ -71,7 +84,10 @@ fn controller_rejects_bad_samples_with_named_events_and_stop_commands() {
                 // The named event for this sample (skipping the start event).
                 let event = loop {
                     let e = next(&events, WAIT).expect("no event");
-                    if e.event_code() != Some(EventCode::Started) {
+                    if !matches!(
+                        e.event_code(),
+                        Some(EventCode::Started | EventCode::SampleGap)
+                    ) {
                         break e;
                     }
                 };

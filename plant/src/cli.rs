@@ -67,6 +67,7 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
     let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
     let delta = model.params().delta;
 
+    let _report = crate::handshake::confirm(&scenario).context("publishing the plant report")?;
     let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names).context("opening the plant's services")?;
     let settings = PlantSettings {

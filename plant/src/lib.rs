@@ -9,6 +9,7 @@
 
 pub mod cli;
 pub mod command_check;
+pub mod handshake;
 pub mod process;
 pub mod simulator;
 pub mod stats;

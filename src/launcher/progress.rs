@@ -4,8 +4,8 @@
 
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver};
 use shared::contract::{
-    state_flags, Diagnostics, Event, EventLevel, ServiceNames, StateSample, DIAGNOSTICS_QOS,
-    EVENTS_QOS, STATE_QOS,
+    state_flags, Command, Diagnostics, Event, EventLevel, PlantReport, ServiceNames, StateSample,
+    COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, HANDSHAKE_QOS, STATE_QOS,
 };
 use shared::unicycle::UnicycleParams;
 use std::time::{Duration, Instant};
@@ -18,6 +18,8 @@ pub struct Progress {
     state: Receiver<StateSample>,
     diagnostics: Receiver<Diagnostics>,
     events: Receiver<Event>,
+    commands: Receiver<Command>,
+    reports: Receiver<PlantReport>,
     params: UnicycleParams,
     quiet: bool,
     last_print: Option<Instant>,
@@ -30,6 +32,12 @@ pub struct Progress {
     pub warnings: usize,
     /// Rejected-sample and rejected-command events seen, by code name.
     pub event_names: Vec<&'static str>,
+    /// The plant's newest handshake report (what it says it does).
+    pub plant_report: Option<PlantReport>,
+    /// The highest sample number the controller has answered.
+    pub answered: Option<u64>,
+    /// The first contract mismatch (`code: text`): the run is refused.
+    pub refusal: Option<String>,
 }
 
 impl Progress {
@@ -44,6 +52,8 @@ impl Progress {
             state: Receiver::open(node, &names.state, &STATE_QOS)?,
             diagnostics: Receiver::open(node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
             events: Receiver::open(node, &names.events, &EVENTS_QOS)?,
+            commands: Receiver::open(node, &names.command, &COMMAND_QOS)?,
+            reports: Receiver::open(node, &names.plant_report, &HANDSHAKE_QOS)?,
             params,
             quiet,
             last_print: None,
@@ -52,6 +62,9 @@ impl Progress {
             last_diagnostics: None,
             warnings: 0,
             event_names: Vec::new(),
+            plant_report: None,
+            answered: None,
+            refusal: None,
         })
     }
 
@@ -67,6 +80,16 @@ impl Progress {
         }
         while let Some(diagnostics) = self.diagnostics.receive()? {
             self.last_diagnostics = Some(diagnostics);
+        }
+        while let Some(command) = self.commands.receive()? {
+            let k = command.answers_sequence;
+            self.answered = Some(self.answered.map_or(k, |a| a.max(k)));
+        }
+        while let Some(report) = self.reports.receive()? {
+            if !self.quiet {
+                println!("{}", report.describe());
+            }
+            self.plant_report = Some(report);
         }
         while let Some(event) = self.events.receive()? {
             self.note_event(&event);
@@ -88,6 +111,10 @@ impl Progress {
     fn note_event(&mut self, event: &Event) {
         if event.level < EventLevel::Warn as u32 {
             return;
+        }
+        let mismatch = event.event_code().is_some_and(|c| c.is_contract_mismatch());
+        if mismatch && event.level >= EventLevel::Error as u32 && self.refusal.is_none() {
+            self.refusal = Some(format!("{}: {}", event.code_name(), event.text()));
         }
         self.warnings += 1;
         if self.event_names.len() < 1024 {
