@@ -193,7 +193,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let last = progress.last_sample;
     let summary = RunSummary {
         run_id: scenario.run_id.clone(),
-        reached: last.is_some_and(|s| s.has(state_flags::IN_TARGET)),
+        // A refused run never counts as reached, whatever the plant flagged.
+        reached: !matches!(outcome, Watched::Refused(_))
+            && last.is_some_and(|s| s.has(state_flags::IN_TARGET)),
         left_x: last.is_some_and(|s| s.has(state_flags::LEFT_X)),
         t_final_s: last.map(|s| s.time_s),
         final_sequence: last.map(|s| s.sequence),

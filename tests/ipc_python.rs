@@ -16,7 +16,8 @@ fn rust_controller_drives_the_python_plant_into_the_target() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python_plant/plant.py");
     let mut plant = std::process::Command::new(python)
         .arg(&script)
-        .args(["--run-id", &id, "--x0", "0.6,0.2,1.0"])
+        // δ, x0, t_max, Θ and X come from the handshake.
+        .args(["--run-id", &id])
         .env("IOX2_LOG_LEVEL", "Error")
         .stdout(Stdio::piped())
         .spawn()
@@ -29,6 +30,8 @@ fn rust_controller_drives_the_python_plant_into_the_target() {
         "lockstep",
         "--policy",
         "kaux",
+        "--x0",
+        "0.6,0.2,1.0",
         "--run-id",
         &id,
         "--output-dir",
@@ -42,5 +45,11 @@ fn rust_controller_drives_the_python_plant_into_the_target() {
     assert_eq!(output.status.code(), Some(0), "{summary}");
     assert_eq!(summary["reached"], true);
     assert!(summary["final_sequence"].as_u64().unwrap() > 10);
+    let warnings = summary["warnings"].to_string();
+    assert!(!warnings.contains("mismatch"), "{warnings}");
+    assert!(
+        !warnings.contains("x0_differs"),
+        "x0 from the handshake: {warnings}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
