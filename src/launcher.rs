@@ -297,7 +297,7 @@ fn watch(
     let grace = Duration::from_secs_f64(PLANT_GRACE_S);
     loop {
         if progress.step(Duration::from_millis(100))? {
-            return Ok(finish(progress)?);
+            return finish(progress);
         }
         if let Some(why) = &progress.refusal {
             return Ok(Watched::Refused(why.clone()));
@@ -333,7 +333,7 @@ fn watch(
             if let Some(status) = plant.poll() {
                 // The final sample may still be in flight: one last drain.
                 if progress.step(Duration::from_millis(50))? {
-                    return Ok(finish(progress)?);
+                    return finish(progress);
                 }
                 return Ok(Watched::ChildFailed(format!(
                     "plant exited early ({status})"

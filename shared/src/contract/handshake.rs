@@ -236,7 +236,8 @@ impl ScenarioAnnouncement {
             });
         }
         if self.mode == MODE_REALTIME
-            && !(report.watchdog_timeout_s <= self.watchdog_timeout_s + TIME_TOLERANCE_S)
+            && (report.watchdog_timeout_s.is_nan()
+                || report.watchdog_timeout_s > self.watchdog_timeout_s + TIME_TOLERANCE_S)
         {
             return Err(HandshakeMismatch::Watchdog {
                 plant: report.watchdog_timeout_s,
@@ -247,7 +248,7 @@ impl ScenarioAnnouncement {
         let differs = report.x0[..dim]
             .iter()
             .zip(&self.x0[..dim])
-            .any(|(a, b)| !((a - b).abs() <= 1e-9));
+            .any(|(a, b)| (a - b).is_nan() || (a - b).abs() > 1e-9);
         Ok(differs.then(|| {
             format!(
                 "plant '{}' starts at x0 = {:?}, the scenario's x0 is {:?}",
