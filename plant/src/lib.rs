@@ -15,6 +15,7 @@
 
 pub mod cli;
 pub mod command_check;
+pub mod handshake;
 pub mod runtime;
 pub mod simulator;
 pub mod stats;
