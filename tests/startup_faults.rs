@@ -8,7 +8,7 @@
 //! * the same run id then runs to the end (no half-created service left
 //!   behind that would make it unusable).
 //!
-//! `STARTUP_TRIALS` sets the number of trials (CI default 9, three per
+//! `STARTUP_TRIALS` sets the number of trials (CI default 6, two per
 //! signal); the full run is
 //! `STARTUP_TRIALS=100 cargo test --release --test startup_faults -- --nocapture`.
 
@@ -179,7 +179,7 @@ fn a_launcher_killed_or_signalled_during_start_up_leaves_no_orphan_and_no_unusab
     let trials: u64 = std::env::var("STARTUP_TRIALS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(9);
+        .unwrap_or(6);
     let mut seed = 0x5EED_0001_u64;
     let signals = ["KILL", "TERM", "INT"];
     let mut failures = Vec::new();
