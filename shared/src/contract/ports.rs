@@ -134,6 +134,9 @@ pub enum PortIoError {
 /// otherwise), which silences the "no config file" warning at each start.
 pub fn create_node(role: &str) -> Result<IpcNode, PortOpenError> {
     set_log_level_from_env_or(LogLevel::Error);
+    // Creating a node cleans up dead nodes, which would block for good on a
+    // segment a killed creator never initialised (see super::stale).
+    super::stale::remove_uninitialised_shared_memory(super::stale::HALF_CREATED_MIN_AGE);
     let name = NodeName::new(role).map_err(|e| PortOpenError::Name {
         name: role.to_string(),
         reason: reason(e),

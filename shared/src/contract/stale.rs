@@ -125,6 +125,52 @@ fn remove_service_files(
     Ok(removed)
 }
 
+/// Where POSIX shared memory lives on Linux (iceoryx2's dynamic storages).
+const SHARED_MEMORY_DIR: &str = "/dev/shm";
+
+/// Removes iceoryx2 shared-memory segments that were never initialised:
+/// iceoryx2 creates a segment write-only and makes it readable once it is
+/// initialised, so a segment still without read permission after `min_age`
+/// belongs to a creator that was killed mid-way. Left there, it blocks for
+/// good every process whose node cleans up the dead creator's node
+/// (iceoryx2 0.10 waits without a timeout for such a segment to become
+/// readable), so every process runs this before it creates its node.
+/// Returns the number removed.
+pub fn remove_uninitialised_shared_memory(min_age: Duration) -> usize {
+    let prefix = Config::global_config().global.prefix.to_string();
+    remove_uninitialised_segments(&prefix, min_age)
+}
+
+fn remove_uninitialised_segments(prefix: &str, min_age: Duration) -> usize {
+    let Ok(entries) = std::fs::read_dir(SHARED_MEMORY_DIR) else {
+        return 0;
+    };
+    let now = SystemTime::now();
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        if !entry.file_name().to_string_lossy().starts_with(prefix) {
+            continue;
+        }
+        let Ok(metadata) = entry.metadata() else {
+            continue;
+        };
+        let unreadable = metadata.permissions().mode() & 0o400 == 0;
+        let old_enough = metadata
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .is_some_and(|age| age >= min_age);
+        if metadata.is_file()
+            && unreadable
+            && old_enough
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// The roles and process ids of the *living* nodes of run `run_id`
 /// (`mmpc/<run_id>/<role>`). Dead nodes of the run have their stale
 /// resources removed on the way.
@@ -173,6 +219,29 @@ mod tests {
             "service_hash = \"4543\"\nservice_name = \"mmpc/su1/plant/state\"\nattributes = []\n";
         assert_eq!(recorded_service_name(content), Some("mmpc/su1/plant/state"));
         assert_eq!(recorded_service_name("attributes = []\n"), None);
+    }
+
+    #[test]
+    fn removes_only_unreadable_segments() {
+        let prefix = format!("iox2_staletest_{}_", std::process::id());
+        let dir = std::path::Path::new(SHARED_MEMORY_DIR);
+        let make = |stem: &str, mode: u32| {
+            let path = dir.join(format!("{prefix}{stem}.dynamic"));
+            std::fs::write(&path, b"").unwrap();
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).unwrap();
+            path
+        };
+        let never_initialised = make("half", 0o200);
+        let initialised = make("done", 0o600);
+        assert_eq!(
+            remove_uninitialised_segments(&prefix, Duration::from_secs(3600)),
+            0,
+            "too young"
+        );
+        assert_eq!(remove_uninitialised_segments(&prefix, Duration::ZERO), 1);
+        assert!(!never_initialised.exists());
+        assert!(initialised.exists());
+        std::fs::remove_file(initialised).unwrap();
     }
 
     #[test]
