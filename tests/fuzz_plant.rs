@@ -149,7 +149,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
     let dir = temp_dir(&id);
     let scenario_path = scenario_file(
         &dir,
-        "mode = \"lockstep\"\nx0 = [0.5, 0.0, 1.0]\nt_max = 10000.0\n",
+        "mode = \"lockstep\"\nx0 = [0.5, 0.0, 1.0]\nt_max = 10000.0\ndisturbance = \"none\"\n",
     );
     let scenario = Scenario::load(&scenario_path).unwrap();
     let model = Unicycle::new(scenario.params()).unwrap();
@@ -313,7 +313,7 @@ fn realtime_plant_never_applies_a_rejected_command() {
     let dir = temp_dir(&id);
     let scenario_path = scenario_file(
         &dir,
-        "mode = \"realtime\"\nx0 = [0.5, 0.0, 1.0]\nt_max = 10000.0\ndelta = 0.005\n",
+        "mode = \"realtime\"\nx0 = [0.5, 0.0, 1.0]\nt_max = 10000.0\ndelta = 0.005\ndisturbance = \"none\"\n",
     );
     let names = ServiceNames::new(&id).unwrap();
     let node = create_node("fuzz-controller").unwrap();

@@ -11,7 +11,7 @@ use ipc_support::*;
 use recorder::read::read_run;
 use shared::contract::ports::{create_node, port_counts, Receiver, Sender};
 use shared::contract::{
-    command_status, Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QOS,
+    command_status, state_flags, Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QOS,
 };
 use std::io::Read;
 use std::os::unix::fs::PermissionsExt;
@@ -146,7 +146,9 @@ fn a_controller_of_one_run_never_attaches_to_another_runs_plant() {
     });
     // Controller A is alive and answers its own run...
     states_a
-        .send(StateSample::new(0, 0.0, &[0.5, 0.0, 1.0], 0).unwrap())
+        // A lockstep run's samples carry the LOCKSTEP flag (the controller
+        // refuses a sample whose flag contradicts the scenario's mode).
+        .send(StateSample::new(0, 0.0, &[0.5, 0.0, 1.0], state_flags::LOCKSTEP).unwrap())
         .unwrap();
     let answer = next(&commands_a, WAIT).expect("controller A answers run A");
     assert_eq!(answer.status, command_status::APPLY);

@@ -159,9 +159,8 @@ class Viewer {
       progress(`${name}: app loaded`);
 
       // The user's path: Layouts sidebar -> Import layout -> pick the file.
-      await page.click('button[title="Layouts"]');
-      await page.waitForSelector('[aria-label="Import layout"]', { timeout: 10_000 });
-      await page.click('[aria-label="Import layout"]');
+      await clickWhenReady(page, 'button[title="Layouts"]');
+      await clickWhenReady(page, '[aria-label="Import layout"]');
       await page.waitForSelector('[data-testid^="panel-mouseenter-container Plot!"]', { timeout: 30_000 });
       report.layoutPanels = await page.$$eval('[data-testid^="panel-mouseenter-container "]', (els) =>
         els.map((e) => e.dataset.testid.replace("panel-mouseenter-container ", "")));
@@ -177,7 +176,7 @@ class Viewer {
       report.threeDErrorsAtOpen = await readThreeDErrors(page);
 
       // Data source sidebar: source, times, topics, problems.
-      await page.click('button[title="Data source"]');
+      await clickWhenReady(page, 'button[title="Data source"]');
       await poll(() => page.evaluate(() => {
         const shown = [...document.querySelectorAll('[data-topic-stat="count"]')].length;
         return shown > 0 || document.body.innerText.includes("Problems") ? true : undefined;
@@ -194,7 +193,7 @@ class Viewer {
       await sleep(300);
       report.problems = await readProblems(page);
       await shot("data-source-problems");
-      await page.click('button[title="Data source"]'); // close: the layout gets the full width
+      await clickWhenReady(page, 'button[title="Data source"]'); // close: the layout gets the full width
 
       // Mid-run (the picture for the docs), then the end of the run.
       report.midRunTime = await seek(page, MID_RUN);
@@ -373,3 +372,20 @@ try {
 }
 const studioVersion = JSON.parse(fs.readFileSync(path.join(STUDIO, "package.json"))).version;
 console.log(JSON.stringify({ viewer: `Foxglove Studio ${studioVersion} (web)`, recordings }, null, 1));
+
+/// Clicks `selector` once it is visible and laid out. A sidebar that is still
+/// opening has the element in the DOM but not yet clickable ("Node is either
+/// not clickable or not an Element"): wait and try again, up to 10 s.
+async function clickWhenReady(page, selector) {
+  const deadline = Date.now() + 10_000;
+  for (;;) {
+    try {
+      await page.waitForSelector(selector, { visible: true, timeout: 10_000 });
+      await page.click(selector);
+      return;
+    } catch (error) {
+      if (Date.now() > deadline) throw new Error(`clicking ${selector}: ${error.message}`);
+      await new Promise((resolve) => setTimeout(resolve, 250));
+    }
+  }
+}
