@@ -14,7 +14,7 @@
 
 mod ipc_support;
 
-use ipc_support::{run_id, spawn, temp_dir, wait_exit};
+use ipc_support::{run_id, spawn, temp_dir, wait_exit, wait_status};
 use std::time::{Duration, Instant};
 
 /// SplitMix64: a seeded delay per trial, so a failure can be replayed.
@@ -66,21 +66,6 @@ fn signal(pid: u32, name: &str) {
 mod libc_signal {
     pub const INT: i32 = 2;
     pub const TERM: i32 = 15;
-}
-
-/// Waits up to `timeout` for `child` to end; kills it and panics otherwise.
-fn wait_status(child: &mut std::process::Child, timeout: Duration) -> std::process::ExitStatus {
-    let deadline = Instant::now() + timeout;
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            return status;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("process {} did not exit within {timeout:?}", child.id());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 struct Trial {

@@ -55,12 +55,12 @@ pub fn terminate(child: &Child) {
         .status();
 }
 
-/// Waits up to `timeout` for `child` to exit; kills it and panics otherwise.
-pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
+/// Waits up to `timeout` for `child` to end; kills it and panics otherwise.
+pub fn wait_status(child: &mut Child, timeout: Duration) -> std::process::ExitStatus {
     let deadline = Instant::now() + timeout;
     loop {
         if let Some(status) = child.try_wait().unwrap() {
-            return status.code().unwrap_or(-1);
+            return status;
         }
         if Instant::now() > deadline {
             let _ = child.kill();
@@ -68,6 +68,12 @@ pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Waits up to `timeout` for `child` to exit and returns its exit code (-1
+/// if a signal ended it); kills it and panics otherwise.
+pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
+    wait_status(child, timeout).code().unwrap_or(-1)
 }
 
 /// Waits until `cond` holds, sleeping between checks; panics after `timeout`.
