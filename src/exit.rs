@@ -16,6 +16,30 @@ pub const COMMANDS_DIFFER: u8 = 5;
 /// claim: δ, mode, Θ); the run was refused and stopped.
 pub const CONTRACT_MISMATCH: u8 = 6;
 
+/// `run`: the run went to its end (it would have exited 0, 3 or 4), but
+/// it is not fully recorded: the recorder died, could not write (disk
+/// full, file-size limit, I/O error), or its file is not complete. Also
+/// `run` refused to start because the recorder failed before the run
+/// began. The summary and the JSON (`"recorded": false`,
+/// `"recording_error"`) say why; `reached` and `left_x` still tell the
+/// run's outcome. A run that failed (1), was refused (6) or interrupted
+/// (130/143) keeps that code and reports the recording the same way.
+pub const NOT_RECORDED: u8 = 7;
+
+/// Makes a file-size limit (`ulimit -f`) a write error instead of a
+/// death: with SIGXFSZ ignored, a write or `ftruncate` past the limit
+/// fails with `EFBIG`, which the recorder reports (its file stays readable
+/// up to the last flush) and every other role turns into an error naming
+/// the file. Without it, SIGXFSZ kills the process (by default it even
+/// dumps core). Inherited by the children.
+pub fn ignore_file_size_signal() {
+    // SAFETY: sets the disposition of one signal to "ignore" before any
+    // thread exists; no handler runs.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}
+
 /// A bad-input error: the message names the flag or key and the value.
 /// The same type the process roles (`plant`, `controller`) raise, so every
 /// role maps bad input to [`BAD_INPUT`].

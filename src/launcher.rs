@@ -17,30 +17,28 @@
 mod args;
 pub(crate) mod children;
 mod progress;
+mod recording;
 mod reference;
 
 pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};
 
 use crate::exit;
-use anyhow::Context;
 use children::ChildProcess;
-use progress::Progress;
+use progress::{Progress, WarningSummary};
+use recording::{
+    recording_problem, wait_for_recorder, warn_about_file_size_limit, RecorderStart, RecorderWatch,
+};
 use reference::{kaux_reference, KauxReference};
 use serde::Serialize;
 use shared::contract::handshake::{FINAL_ANSWER_TIMEOUT_S, PLANT_GRACE_S};
 use shared::contract::liveness::Liveness;
-use shared::contract::ports::{
-    create_run_node, port_counts, sleep, termination_received, termination_signal, Termination,
-};
+use shared::contract::ports::{create_run_node, port_counts, termination_signal, Termination};
 use shared::contract::stale;
 use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-
-/// How long the launcher waits for the recorder to subscribe.
-const RECORDER_START_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The files of one run.
 #[derive(Debug, Clone, Serialize)]
@@ -86,12 +84,17 @@ pub struct RunSummary {
     pub pids: [u32; 3],
     /// Exit codes `[recorder, controller, plant]` (None: killed or external).
     pub exit_codes: [Option<i32>; 3],
-    /// Warning and error events seen, by code name.
-    pub warnings: Vec<&'static str>,
+    /// Warning and error events: total, count per code name, the first
+    /// few whole (every event is on `/events` in the MCAP).
+    pub warnings: WarningSummary,
     /// The run's files.
     pub files: RunFiles,
-    /// The MCAP file exists.
+    /// The whole run is in the MCAP file: the recorder subscribed before
+    /// the run started, exited 0 after the run, and its file is complete
+    /// (summary and footer, CRCs valid).
     pub recorded: bool,
+    /// Why the run is not (fully) recorded, if it is not.
+    pub recording_error: Option<String>,
     /// The plant's statistics, if it wrote them.
     pub plant_stats: Option<serde_json::Value>,
     /// `k_aux` from the same start and disturbance, in-process (simulated
@@ -106,10 +109,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .map_err(|e| exit::bad_input(format!("--run-id: {e}")))?;
     refuse_run_id_in_use(&scenario)?;
     let files = RunFiles::new(&args.output_dir, &scenario.run_id);
-    std::fs::create_dir_all(&files.dir)
-        .with_context(|| format!("creating the run directory {}", files.dir.display()))?;
-    std::fs::write(&files.scenario, scenario.to_toml_string())
-        .with_context(|| format!("writing {}", files.scenario.display()))?;
+    prepare_run_files(&args.output_dir, &files, &scenario)?;
+    warn_about_file_size_limit();
 
     let node = create_run_node(&scenario.run_id, "launcher")?;
     let common = |role: &str| -> Vec<String> {
@@ -125,13 +126,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     // for the recorder.
     let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;
     let mut recorder = ChildProcess::spawn("recorder", &recorder_args)?;
-    if let Some(signal) = wait_for_recorder(&node, &names, &mut recorder, others)? {
-        // Interrupted during start-up: only the recorder exists yet.
-        let _ = recorder.stop(Duration::from_secs(15));
-        if !args.json {
-            println!("interrupted ({signal:?}) during start-up: the recorder was stopped, no other process had started");
+    let mut late_recorder = None;
+    match wait_for_recorder(&node, &names, &mut recorder, others)? {
+        RecorderStart::Subscribed => {}
+        RecorderStart::Interrupted(signal) => {
+            // Interrupted during start-up: only the recorder exists yet.
+            let _ = recorder.stop(Duration::from_secs(15));
+            if !args.json {
+                println!("interrupted ({signal:?}) during start-up: the recorder was stopped, no other process had started");
+            }
+            return Ok(ExitCode::from(signal.exit_code()));
         }
-        return Ok(ExitCode::from(signal.exit_code()));
+        RecorderStart::Failed(why) => {
+            return refuse_unrecordable(&args, &scenario, files, &recorder, why);
+        }
+        RecorderStart::Late(why) => late_recorder = Some(why),
     }
 
     let params = scenario.params();
@@ -166,12 +175,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         );
     }
 
+    let mut recorder_watch = RecorderWatch::default();
     let outcome = watch(
         &node,
         &scenario,
         &mut progress,
-        &mut controller,
-        plant.as_mut(),
+        Children {
+            controller: &mut controller,
+            plant: plant.as_mut(),
+            recorder: &mut recorder,
+            recorder_watch: &mut recorder_watch,
+        },
     )?;
 
     let (plant_status, controller_status, recorder_status) = match outcome {
@@ -183,7 +197,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let (controller_status, _) = controller.stop(Duration::from_secs(5));
             let plant_status = plant.as_mut().map(|p| p.stop(Duration::from_secs(3)).0);
             let _ = progress.step(Duration::ZERO);
-            let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+            let recorder_status = recorder.stop(Duration::from_secs(15));
             (plant_status, controller_status, recorder_status)
         }
         _ => {
@@ -199,11 +213,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let (controller_status, _) = controller.stop(Duration::from_secs(5));
             // Drain what arrived during shutdown.
             let _ = progress.step(Duration::ZERO);
-            let (recorder_status, _) = recorder.stop(Duration::from_secs(15));
+            let recorder_status = recorder.stop(Duration::from_secs(15));
             (plant_status, controller_status, recorder_status)
         }
     };
 
+    let recording_error = recording_problem(
+        &files.mcap,
+        recorder_status,
+        &recorder_watch,
+        late_recorder,
+        progress.recorder_error.as_deref(),
+    );
+    let (recorder_status, _) = recorder_status;
     let last = progress.last_sample;
     let summary = RunSummary {
         run_id: scenario.run_id.clone(),
@@ -224,8 +246,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             controller_status.and_then(|s| s.code()),
             plant_status.flatten().and_then(|s| s.code()),
         ],
-        warnings: progress.event_names.clone(),
-        recorded: files.mcap.exists(),
+        warnings: progress.warnings.clone(),
+        recorded: recording_error.is_none(),
+        recording_error,
         plant_stats: std::fs::read_to_string(&files.plant_stats)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok()),
@@ -241,6 +264,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         print_summary(&summary, &outcome);
     }
     Ok(ExitCode::from(match outcome {
+        Watched::Finished if !summary.recorded => exit::NOT_RECORDED,
         Watched::Finished if summary.reached => exit::SUCCESS,
         Watched::Finished if summary.left_x => exit::LEFT_X,
         Watched::Finished => exit::NOT_REACHED,
@@ -248,6 +272,83 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         Watched::Refused(_) => exit::CONTRACT_MISMATCH,
         Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
     }))
+}
+
+/// Creates the run directory, writes the scenario and checks that the
+/// recording can be created, before any process starts. Every error names
+/// `--output-dir` (or `--run-id`) and the path: bad input, exit 2.
+fn prepare_run_files(
+    output_dir: &Path,
+    files: &RunFiles,
+    scenario: &Scenario,
+) -> anyhow::Result<()> {
+    let flag = |what: &str, path: &Path, error: std::io::Error| {
+        exit::bad_input(format!(
+            "--output-dir {}: cannot {what} {}: {error}",
+            output_dir.display(),
+            path.display()
+        ))
+    };
+    if output_dir.exists() && !output_dir.is_dir() {
+        return Err(exit::bad_input(format!(
+            "--output-dir {}: is a file, not a directory",
+            output_dir.display()
+        )));
+    }
+    std::fs::create_dir_all(&files.dir)
+        .map_err(|e| flag("create the run directory", &files.dir, e))?;
+    std::fs::write(&files.scenario, scenario.to_toml_string())
+        .map_err(|e| flag("write", &files.scenario, e))?;
+    if files.mcap.is_dir() {
+        return Err(exit::bad_input(format!(
+            "--run-id '{}': the recording {} is a directory; remove it or choose another id",
+            scenario.run_id,
+            files.mcap.display()
+        )));
+    }
+    // Opened, not truncated: the recorder truncates it when it starts.
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&files.mcap)
+        .map_err(|e| flag("create the recording", &files.mcap, e))?;
+    Ok(())
+}
+
+/// The recorder failed before the run started: nothing else was started,
+/// the run is refused (exit 7) with the recorder's reason.
+fn refuse_unrecordable(
+    args: &RunArgs,
+    scenario: &Scenario,
+    files: RunFiles,
+    recorder: &ChildProcess,
+    why: String,
+) -> anyhow::Result<ExitCode> {
+    eprintln!(
+        "error: {why}; the run is refused (nothing else was started): exit {}",
+        exit::NOT_RECORDED
+    );
+    if args.json {
+        let summary = RunSummary {
+            run_id: scenario.run_id.clone(),
+            reached: false,
+            left_x: false,
+            t_final_s: None,
+            final_sequence: None,
+            x_final: None,
+            pids: [recorder.pid(), 0, 0],
+            exit_codes: [None, None, None],
+            warnings: WarningSummary::default(),
+            files,
+            recorded: false,
+            recording_error: Some(why),
+            plant_stats: None,
+            kaux_reference: None,
+        };
+        println!("{}", serde_json::to_string(&summary)?);
+    }
+    Ok(ExitCode::from(exit::NOT_RECORDED))
 }
 
 fn path_arg(path: &Path) -> String {
@@ -288,42 +389,6 @@ fn refuse_run_id_in_use(scenario: &Scenario) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Waits until the recorder subscribes to the state service (so it misses
-/// no sample). A recorder that exits or never subscribes is reported and
-/// the run goes on without a recording. Returns the termination signal if
-/// one arrived meanwhile.
-fn wait_for_recorder(
-    node: &shared::contract::ports::IpcNode,
-    names: &ServiceNames,
-    recorder: &mut ChildProcess,
-    others: usize,
-) -> anyhow::Result<Option<Termination>> {
-    let start = Instant::now();
-    loop {
-        if let Some(signal) = termination_signal(node) {
-            return Ok(Some(signal));
-        }
-        let (subscribers, _) = port_counts::<StateSample>(node, &names.state, &STATE_QOS)?;
-        if subscribers > others {
-            return Ok(None);
-        }
-        if let Some(status) = recorder.poll() {
-            eprintln!("warning: the recorder exited ({status}) before subscribing; continuing without a recording");
-            return Ok(None);
-        }
-        if start.elapsed() > RECORDER_START_TIMEOUT {
-            eprintln!("warning: the recorder did not subscribe within {RECORDER_START_TIMEOUT:?}; continuing");
-            return Ok(None);
-        }
-        if !sleep(node, Duration::from_millis(10)) {
-            // `sleep` consumed the signal; it was latched on the way.
-            return Ok(Some(
-                termination_received().unwrap_or(Termination::Terminate),
-            ));
-        }
-    }
-}
-
 /// How watching a run ended.
 #[derive(Debug, Clone, PartialEq)]
 enum Watched {
@@ -339,13 +404,26 @@ enum Watched {
     Refused(String),
 }
 
+/// The children [`watch`] polls.
+struct Children<'a> {
+    controller: &'a mut ChildProcess,
+    plant: Option<&'a mut ChildProcess>,
+    recorder: &'a mut ChildProcess,
+    recorder_watch: &'a mut RecorderWatch,
+}
+
 fn watch(
     node: &shared::contract::ports::IpcNode,
     scenario: &Scenario,
     progress: &mut Progress,
-    controller: &mut ChildProcess,
-    mut plant: Option<&mut ChildProcess>,
+    children: Children<'_>,
 ) -> anyhow::Result<Watched> {
+    let Children {
+        controller,
+        mut plant,
+        recorder,
+        recorder_watch,
+    } = children;
     let wall_limit = Duration::from_secs_f64(match scenario.mode {
         shared::scenario::ClockMode::Realtime => scenario.t_max + 15.0,
         shared::scenario::ClockMode::Lockstep => (scenario.t_max * 20.0).max(120.0),
@@ -383,6 +461,7 @@ fn watch(
         if let Some(signal) = termination_signal(node) {
             return Ok(Watched::Interrupted(signal));
         }
+        recorder_watch.check(recorder, progress.last_sample.map(|s| s.time_s));
         if let Some(status) = controller.poll() {
             return Ok(Watched::ChildFailed(format!(
                 "controller exited early ({status})"
@@ -475,17 +554,17 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
     }
     println!(
         "processes: recorder {} controller {} plant {}; warnings {}",
-        summary.pids[0],
-        summary.pids[1],
-        summary.pids[2],
-        summary.warnings.len()
+        summary.pids[0], summary.pids[1], summary.pids[2], summary.warnings.total
     );
-    if summary.recorded {
-        println!("recording: {}", summary.files.mcap.display());
-    } else {
-        println!(
-            "no recording was written (expected {})",
-            summary.files.mcap.display()
-        );
+    for (kind, count) in &summary.warnings.by_kind {
+        println!("  {count:>6} × {kind}");
+    }
+    match &summary.recording_error {
+        None => println!("recording: {}", summary.files.mcap.display()),
+        Some(why) => println!(
+            "NOT FULLY RECORDED: {why} (file {}); exit code {} unless the run failed otherwise",
+            summary.files.mcap.display(),
+            exit::NOT_RECORDED
+        ),
     }
 }

@@ -9,7 +9,9 @@
 //!
 //! Exit codes: 0 success (for `sim`: Θ reached), 1 failure, 2 bad input
 //! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
-//! 4 the state left X, 5 (`replay`) a command differs from the recorded one.
+//! 4 the state left X, 5 (`replay`) a command differs from the recorded one,
+//! 6 (`run`) the plant contradicts the scenario, 7 (`run`) not fully
+//! recorded (see [`exit`]).
 
 use minmax_mpc::{exit, experiments, launcher, replay, sim};
 
@@ -63,6 +65,7 @@ fn main() -> ExitCode {
         }
     };
     let command = cli.command.unwrap_or(Command::Run(cli.run));
+    exit::ignore_file_size_signal();
     if command.uses_iceoryx2() {
         // Before anything else: a signal from now on is recorded, never a
         // death half-way through creating a service.

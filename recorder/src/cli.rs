@@ -8,9 +8,9 @@
 
 use crate::metadata::{self, SCENARIO_ATTACHMENT, SCENARIO_MEDIA_TYPE};
 use crate::recording::{RecorderClock, Recording, Service};
-use crate::subscribe::{StopReason, Subscriptions};
+use crate::subscribe::{RunError, StopReason, Subscriptions};
 use crate::writer::{RecordingOpenError, RecordingWriter, WriterSettings};
-use crate::{foxglove::LogLevel, inspect, scan, verify};
+use crate::{foxglove::LogLevel, inspect, recover, scan, verify};
 use anyhow::Context;
 use clap::{Args, Subcommand};
 use shared::contract::{EventCode, EventLevel, ServiceNames};
@@ -48,6 +48,16 @@ pub enum RecorderCommand {
         /// The MCAP file.
         file: PathBuf,
     },
+    /// Write a complete, indexed copy of a truncated recording (a recorder
+    /// killed or out of disk): every whole record up to the cut, with
+    /// schemas, channels, metadata and attachments; summary, chunk and
+    /// message indexes rebuilt (like `mcap recover`).
+    Recover {
+        /// The truncated MCAP file (read only).
+        input: PathBuf,
+        /// The file to write (created or truncated; not the input).
+        output: PathBuf,
+    },
 }
 
 /// Flags of `recorder record`.
@@ -65,7 +75,9 @@ pub struct RecordArgs {
     pub scenario: Option<PathBuf>,
     /// Longest time a received sample may stay unwritten, seconds: the
     /// most a SIGKILL can lose.
-    #[arg(long, default_value_t = WriterSettings::DEFAULT.flush_interval_s)]
+    // Negative numbers are taken as values, so that the check below names
+    // the flag and the value instead of clap's "unexpected argument '-1'".
+    #[arg(long, default_value_t = WriterSettings::DEFAULT.flush_interval_s, allow_negative_numbers = true)]
     pub flush_interval_s: f64,
     /// Continue the run in a new segment: if `--output` exists, write the
     /// first free `<stem>.segN.mcap` next to it (metadata `segment_index`,
@@ -77,7 +89,7 @@ pub struct RecordArgs {
     /// leaving time for the last commands and events. Default: record until
     /// SIGINT or SIGTERM (what the launcher sends once the run is over);
     /// either signal finishes the file at any time.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub linger_s: Option<f64>,
 }
 
@@ -102,6 +114,11 @@ pub fn run(args: RecorderArgs) -> anyhow::Result<ExitCode> {
             } else {
                 ExitCode::FAILURE
             })
+        }
+        RecorderCommand::Recover { input, output } => {
+            let recovered = recover::recover(&input, &output)?;
+            print!("{}", recovered.report(&input, &output));
+            Ok(ExitCode::SUCCESS)
         }
     }
 }
@@ -199,28 +216,43 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
 
     let linger = args.linger_s.map(Duration::from_secs_f64);
     let outcome = subscriptions.run(&mut recording, linger);
-    let stop_text = match &outcome {
-        Ok(StopReason::Signal) => "recorder stopping: signal received".to_string(),
-        Ok(StopReason::RunEnded) => "recorder stopping: the run ended".to_string(),
-        Ok(StopReason::LauncherGone) => "recorder stopping: the launcher is gone".to_string(),
-        Err(error) => format!("recording failed: {error}"),
-    };
-    let level = if outcome.is_ok() {
-        EventLevel::Info
-    } else {
-        EventLevel::Error
-    };
-    subscriptions.publish_event(level, EventCode::Stopping, &stop_text);
-    if let Err(error) = outcome {
-        // Try to close the file properly; if the disk is full this fails
-        // too, and the file stays readable up to the last flush.
-        let _ = recording.log(LogLevel::Error, &stop_text);
-        let _ = recording.finish();
-        return Err(error).context(format!("recorder for run '{}'", args.run_id));
-    }
-    recording.log(LogLevel::Info, &stop_text)?;
     let counts = *recording.service_counts();
-    let writes = recording.finish()?;
+    // The file is finished before the `stopping` event goes out, so that
+    // the event says whether the recording is whole: the launcher reports
+    // a run as recorded only after a successful `stopping` (and exit 0).
+    let finished = match outcome {
+        Ok(reason) => {
+            let stop_text = match reason {
+                StopReason::Signal => "recorder stopping: signal received",
+                StopReason::RunEnded => "recorder stopping: the run ended",
+                StopReason::LauncherGone => "recorder stopping: the launcher is gone",
+            };
+            recording
+                .log(LogLevel::Info, stop_text)
+                .and_then(|()| recording.finish())
+                .map(|writes| (stop_text, writes))
+                .map_err(RunError::from)
+        }
+        Err(error) => {
+            // After a write error the writer writes nothing more (the file
+            // stays readable up to the last flush); after an IPC error it
+            // can still finish the file.
+            let _ = recording.log(LogLevel::Error, &format!("recording failed: {error}"));
+            let _ = recording.finish();
+            Err(error)
+        }
+    };
+    let writes = match finished {
+        Ok((stop_text, writes)) => {
+            subscriptions.publish_event(EventLevel::Info, EventCode::Stopping, stop_text);
+            writes
+        }
+        Err(error) => {
+            let text = format!("recording failed: {error}");
+            subscriptions.publish_event(EventLevel::Error, EventCode::Stopping, &text);
+            return Err(error).context(format!("recorder for run '{}'", args.run_id));
+        }
+    };
     let mut summary = format!("recorder: wrote {}", output.display());
     for service in Service::ALL {
         let c = counts[service as usize];

@@ -14,6 +14,13 @@ pub fn report(path: &str, scan: &Scan) -> String {
             out,
             "complete: yes (data end, summary and footer present, CRCs match)"
         );
+    } else if scan.truncated {
+        let reason = scan.error.as_deref().unwrap_or("no footer");
+        let _ = writeln!(
+            out,
+            "complete: NO, TRUNCATED ({reason}); {} messages readable up to the cut; `minmax-mpc recorder recover {path} OUT` writes a complete, indexed copy",
+            scan.messages()
+        );
     } else {
         let reason = scan.error.as_deref().unwrap_or("no footer");
         let _ = writeln!(

@@ -8,7 +8,7 @@
 //! set-up ([`foxglove`], [`scene`]); run metadata and the scenario as an
 //! attachment ([`metadata`]). [`recording`] ties these together per sample,
 //! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`structure`],
-//! [`inspect`] and [`verify`] read a file back; [`read`] gives its samples and commands
+//! [`inspect`] and [`verify`] read a file back, [`recover`] rebuilds a truncated one; [`read`] gives its samples and commands
 //! back as payloads (for `replay`). See `docs/recording.md`.
 #![warn(missing_docs)]
 
@@ -20,6 +20,7 @@ pub mod metadata;
 pub mod read;
 pub mod recording;
 pub mod records;
+pub mod recover;
 pub mod scan;
 pub mod scene;
 pub mod structure;

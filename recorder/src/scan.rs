@@ -20,14 +20,25 @@ use std::path::Path;
 use thiserror::Error;
 
 /// The file could not be read at all.
+///
+/// The OS error is part of the message and deliberately not a `source`:
+/// `anyhow` would print it a second time as the cause.
 #[derive(Debug, Error)]
-#[error("cannot read {}: {source}", path.display())]
+#[error("cannot read {}: {reason}", path.display())]
 pub struct ScanOpenError {
     /// The file.
     pub path: std::path::PathBuf,
     /// Why.
-    pub source: std::io::Error,
+    pub reason: std::io::Error,
 }
+
+/// The longest record the reader accepts, bytes. Records inside a chunk
+/// are limited by their decompressed size, not the file's: a truncated
+/// file of 25 kB holds a chunk whose 50 kB JSON Schema record is whole
+/// (a limit of the file size refused it and read 0 messages). Nothing the
+/// recorder writes comes near this; it only bounds what a corrupt length
+/// field can make the reader allocate.
+pub const RECORD_LENGTH_LIMIT: usize = 256 * 1024 * 1024;
 
 /// An ordering problem on one channel.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -176,6 +187,10 @@ pub struct Scan {
     pub saw_footer: bool,
     /// The error that stopped the pass, if any (truncation, bad CRC, …).
     pub error: Option<String>,
+    /// The file was cut short: it ends inside a record, or after a whole
+    /// record but before the footer (a recorder killed, or out of disk,
+    /// before it finished). Everything before the cut was read.
+    pub truncated: bool,
     /// Messages on a channel id that was never defined.
     pub unknown_channel_messages: u64,
     /// Message count the summary's statistics record claims, if present.
@@ -212,9 +227,9 @@ impl Scan {
 
 /// Reads the file at `path` and scans it.
 pub fn scan_file(path: &Path) -> Result<Scan, ScanOpenError> {
-    let bytes = std::fs::read(path).map_err(|source| ScanOpenError {
+    let bytes = std::fs::read(path).map_err(|reason| ScanOpenError {
         path: path.to_path_buf(),
-        source,
+        reason,
     })?;
     Ok(scan_bytes(&bytes))
 }
@@ -241,13 +256,17 @@ pub fn scan_bytes_visiting(bytes: &[u8], mut visit: impl FnMut(&Scan, &Record<'_
             .with_validate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
-            .with_record_length_limit(bytes.len()),
+            .with_record_length_limit(RECORD_LENGTH_LIMIT),
     );
     let mut remaining = bytes;
     while let Some(event) = reader.next_event() {
         let (opcode, data) = match event {
             Err(error) => {
-                scan.error = Some(error.to_string());
+                scan.truncated = matches!(error, mcap::McapError::UnexpectedEof);
+                scan.error = Some(match scan.truncated {
+                    true => format!("truncated: {error} at byte {}", bytes.len()),
+                    false => error.to_string(),
+                });
                 break;
             }
             Ok(LinearReadEvent::ReadRequest(need)) => {
@@ -270,7 +289,8 @@ pub fn scan_bytes_visiting(bytes: &[u8], mut visit: impl FnMut(&Scan, &Record<'_
         on_record(&mut scan, &mut schemas, record);
     }
     if scan.error.is_none() && !scan.saw_footer {
-        scan.error = Some("the file ends before the footer".to_string());
+        scan.truncated = true;
+        scan.error = Some("truncated: the file ends before the footer".to_string());
     }
     scan.structure = crate::structure::read_structure(bytes);
     scan

@@ -52,7 +52,12 @@ impl Verdict {
 /// Checks `scan`.
 pub fn verify(scan: &Scan) -> Verdict {
     let mut problems = Vec::new();
-    if let Some(error) = &scan.error {
+    if let (Some(error), true) = (&scan.error, scan.truncated) {
+        problems.push(format!(
+            "{error} ({} messages readable up to the cut; `minmax-mpc recorder recover` writes a complete copy)",
+            scan.messages()
+        ));
+    } else if let Some(error) = &scan.error {
         problems.push(format!(
             "incomplete or corrupt: {error} (after {} messages)",
             scan.messages()

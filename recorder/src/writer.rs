@@ -116,22 +116,47 @@ pub enum RecordingOpenError {
         /// Why.
         source: std::io::Error,
     },
-    /// The file was created but writing its header, schemas and channels
-    /// failed (disk full, I/O error).
-    #[error("cannot write the start of the recording {}: {source}", path.display())]
+    /// The file was created but writing its header failed (disk full,
+    /// `/dev/full`, file-size limit, I/O error).
+    #[error("cannot write the start of the recording {}: {reason}", path.display())]
     Start {
         /// The output path.
         path: PathBuf,
-        /// Why.
-        source: mcap::McapError,
+        /// Why, with the OS cause.
+        reason: String,
     },
 }
 
-/// Writing to an open recording failed (disk full, I/O error). What was
-/// flushed before stays readable.
-#[derive(Debug, Error)]
-#[error("writing the recording failed: {0}")]
-pub struct RecordingWriteError(#[from] pub mcap::McapError);
+/// Writing to an open recording failed (disk full, file-size limit, I/O
+/// error). What was flushed before stays readable. The first failure is
+/// final: the writer writes nothing more (a later write would land after
+/// a torn record, and the mcap crate's writer is not usable after some of
+/// its errors), so every later call returns [`Self::Failed`] with the
+/// first failure's text.
+#[derive(Debug, Clone, Error)]
+pub enum RecordingWriteError {
+    /// This write failed.
+    #[error("writing the recording {} failed: {reason}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The writer's error with its OS cause (`File too large`, `No
+        /// space left on device`, …).
+        reason: String,
+    },
+    /// An earlier write failed; nothing was written.
+    #[error("the recording failed earlier ({0}); nothing more is written")]
+    Failed(String),
+}
+
+/// An mcap error with its cause: the crate's I/O error says only "I/O
+/// error from writing", the OS error is its source.
+fn describe(error: &mcap::McapError) -> String {
+    match std::error::Error::source(error) {
+        Some(cause) => format!("{error}: {cause}"),
+        None => error.to_string(),
+    }
+}
 
 /// Counts kept while writing, for the final summary.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -146,7 +171,10 @@ pub struct WriteCounts {
 
 /// The MCAP file of a run, open for writing.
 pub struct RecordingWriter {
-    mcap: mcap::Writer<BufWriter<File>>,
+    /// `None` once a write failed (see [`RecordingWriteError`]).
+    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    /// The first failure, for every later call.
+    failure: Option<String>,
     /// Channel ids, once registered (with the first message).
     channel_ids: Option<[u16; Topic::ALL.len()]>,
     flush_interval: Duration,
@@ -165,9 +193,9 @@ impl RecordingWriter {
             path: path.to_path_buf(),
             source,
         })?;
-        let start_error = |source| RecordingOpenError::Start {
+        let start_error = |reason| RecordingOpenError::Start {
             path: path.to_path_buf(),
-            source,
+            reason,
         };
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -180,13 +208,20 @@ impl RecordingWriter {
             .disable_seeking(true)
             .profile("")
             .library(concat!("minmax-mpc-recorder-", env!("CARGO_PKG_VERSION")));
-        let mut mcap =
-            mcap::Writer::with_options(BufWriter::new(file), options).map_err(start_error)?;
+        let mut mcap = mcap::Writer::with_options(BufWriter::new(file), options)
+            .map_err(|e| start_error(describe(&e)))?;
         // No chunk is open yet, so this writes the header out without
         // creating an (empty) chunk.
-        mcap.flush().map_err(start_error)?;
+        if let Err(error) = mcap.flush() {
+            // Dropping the mcap writer would try to finish the file (and
+            // may panic on a writer it left half-built); the file is
+            // unusable anyway, so it is closed without that.
+            std::mem::forget(mcap);
+            return Err(start_error(describe(&error)));
+        }
         Ok(Self {
-            mcap,
+            mcap: Some(mcap),
+            failure: None,
             channel_ids: None,
             flush_interval: settings.flush_interval(),
             last_flush: Instant::now(),
@@ -207,20 +242,54 @@ impl RecordingWriter {
         if let Some(ids) = self.channel_ids {
             return Ok(ids);
         }
-        let mut ids = [0u16; Topic::ALL.len()];
-        let no_metadata = BTreeMap::new();
-        for topic in Topic::ALL {
-            let schema_id = self.mcap.add_schema(
-                topic.schema_name(),
-                SCHEMA_ENCODING,
-                topic.schema().as_bytes(),
-            )?;
-            ids[topic.index()] =
-                self.mcap
-                    .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
-        }
+        let ids = self.attempt(|mcap| {
+            let mut ids = [0u16; Topic::ALL.len()];
+            let no_metadata = BTreeMap::new();
+            for topic in Topic::ALL {
+                let schema_id = mcap.add_schema(
+                    topic.schema_name(),
+                    SCHEMA_ENCODING,
+                    topic.schema().as_bytes(),
+                )?;
+                ids[topic.index()] =
+                    mcap.add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
+            }
+            Ok(ids)
+        })?;
         self.channel_ids = Some(ids);
         Ok(ids)
+    }
+
+    /// Runs one call of the mcap writer; its first error makes the writer
+    /// final (see [`RecordingWriteError`]).
+    fn attempt<T>(
+        &mut self,
+        call: impl FnOnce(&mut mcap::Writer<BufWriter<File>>) -> mcap::McapResult<T>,
+    ) -> Result<T, RecordingWriteError> {
+        let Some(mcap) = self.mcap.as_mut() else {
+            return Err(RecordingWriteError::Failed(
+                self.failure.clone().unwrap_or_default(),
+            ));
+        };
+        call(mcap).map_err(|error| {
+            let reason = describe(&error);
+            // Never drop it: its `Drop` would try to finish the file,
+            // writing after a torn record, and panics on a writer its
+            // failed call left without an inner writer.
+            if let Some(mcap) = self.mcap.take() {
+                std::mem::forget(mcap);
+            }
+            self.failure = Some(reason.clone());
+            RecordingWriteError::Write {
+                path: self.path.clone(),
+                reason,
+            }
+        })
+    }
+
+    /// The first write failure, if one happened.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
     }
 
     /// Whether any message has been written.
@@ -248,7 +317,7 @@ impl RecordingWriter {
             log_time: log_time_ns,
             publish_time: publish_time_ns,
         };
-        self.mcap.write_to_known_channel(&header, data)?;
+        self.attempt(|mcap| mcap.write_to_known_channel(&header, data))?;
         self.counts.messages[topic.index()] += 1;
         self.counts.payload_bytes += data.len() as u64;
         Ok(())
@@ -260,11 +329,11 @@ impl RecordingWriter {
         name: &str,
         entries: BTreeMap<String, String>,
     ) -> Result<(), RecordingWriteError> {
-        self.mcap.write_metadata(&mcap::records::Metadata {
+        let metadata = mcap::records::Metadata {
             name: name.to_owned(),
             metadata: entries,
-        })?;
-        Ok(())
+        };
+        self.attempt(|mcap| mcap.write_metadata(&metadata))
     }
 
     /// Writes an attachment (closes the current chunk first).
@@ -275,20 +344,20 @@ impl RecordingWriter {
         time_ns: u64,
         data: &[u8],
     ) -> Result<(), RecordingWriteError> {
-        self.mcap.attach(&mcap::Attachment {
+        let attachment = mcap::Attachment {
             log_time: time_ns,
             create_time: time_ns,
             name: name.to_owned(),
             media_type: media_type.to_owned(),
             data: std::borrow::Cow::Borrowed(data),
-        })?;
-        Ok(())
+        };
+        self.attempt(|mcap| mcap.attach(&attachment))
     }
 
     /// Closes the current chunk (if one is open: a flush with nothing new
     /// writes no chunk) and writes everything buffered to the file.
     pub fn flush(&mut self, now: Instant) -> Result<(), RecordingWriteError> {
-        self.mcap.flush()?;
+        self.attempt(|mcap| mcap.flush())?;
         self.last_flush = now;
         self.counts.flushes += 1;
         Ok(())
@@ -318,11 +387,21 @@ impl RecordingWriter {
 
     /// Writes the summary section and footer and closes the file.
     pub fn finish(mut self) -> Result<WriteCounts, RecordingWriteError> {
-        self.mcap.finish()?;
+        self.attempt(|mcap| mcap.finish().map(drop))?;
         // `finish` wrote the footer into the BufWriter; push it to the file
         // and surface any error instead of losing it in a drop.
-        let mut file = self.mcap.into_inner();
-        std::io::Write::flush(&mut file).map_err(mcap::McapError::from)?;
-        Ok(self.counts)
+        if let Some(mcap) = self.mcap.take() {
+            let mut file = mcap.into_inner();
+            std::io::Write::flush(&mut file).map_err(|error| {
+                let reason = describe(&mcap::McapError::from(error));
+                // A BufWriter's drop would try the same write again.
+                std::mem::forget(file);
+                RecordingWriteError::Write {
+                    path: self.path.clone(),
+                    reason,
+                }
+            })?;
+        }
+        Ok(std::mem::take(&mut self.counts))
     }
 }

@@ -216,6 +216,67 @@ pub enum ScenarioLoadError {
     },
 }
 
+/// " (line N: '…')" for a parse error at byte `at`. If the line is not
+/// the one whose `key = value` the error is in (an unclosed `x0 = [` is
+/// only noticed on a later line, or at the end of the file), the line
+/// that opened the value is quoted first: that is the one to fix.
+fn quote_toml_position(text: &str, at: usize) -> String {
+    let at = at.min(text.len());
+    let lines: Vec<&str> = text.split('\n').collect();
+    let index = text[..at].matches('\n').count();
+    let here = lines.get(index).copied().unwrap_or("").trim();
+    // Brackets still open at the start of the error's line, counted from
+    // the `key = ` that opened them (strings and comments skipped).
+    let mut depth = 0i64;
+    let mut opened_at = None;
+    for (i, line) in lines.iter().enumerate().take(index) {
+        let line = line.trim();
+        let value = if depth == 0 {
+            match line.split_once('=') {
+                Some((_, value)) if !line.starts_with('[') && !line.starts_with('#') => {
+                    opened_at = Some(i);
+                    value
+                }
+                _ => continue,
+            }
+        } else {
+            line
+        };
+        depth += bracket_balance(value);
+        if depth <= 0 {
+            depth = 0;
+            opened_at = None;
+        }
+    }
+    match opened_at {
+        Some(i) if depth > 0 => format!(
+            " (in the value that starts at line {}: '{}', still open where the parser stopped, line {}: '{here}')",
+            i + 1,
+            lines[i].trim(),
+            index + 1
+        ),
+        _ => format!(" (line {}: '{here}')", index + 1),
+    }
+}
+
+/// Opening minus closing `[`/`{` outside strings, up to a comment.
+fn bracket_balance(value: &str) -> i64 {
+    let mut balance = 0;
+    let mut quote = None;
+    for c in value.chars() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '#') => break,
+            (None, '[' | '{') => balance += 1,
+            (None, ']' | '}') => balance -= 1,
+            _ => {}
+        }
+    }
+    balance
+}
+
 impl Scenario {
     /// Parses and validates a TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, ScenarioLoadError> {
@@ -241,13 +302,7 @@ impl Scenario {
             message: error.message().to_string()
                 + &error
                     .span()
-                    .map(|span| {
-                        let at = span.start.min(text.len());
-                        let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
-                        let end = text[start..].find('\n').map_or(text.len(), |i| start + i);
-                        let line = text[..at].matches('\n').count() + 1;
-                        format!(" (line {line}: '{}')", text[start..end].trim())
-                    })
+                    .map(|span| quote_toml_position(text, span.start))
                     .unwrap_or_default(),
         })
     }

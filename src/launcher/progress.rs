@@ -2,16 +2,83 @@
 //! progress lines and the end of the run), the diagnostics (value and solve
 //! time) and the events (warnings are printed).
 
+use serde::Serialize;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver};
+use shared::contract::EventSource;
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventLevel, PlantReport, ServiceNames, StateSample,
     COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, HANDSHAKE_QOS, STATE_QOS,
 };
 use shared::unicycle::UnicycleParams;
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 /// Warnings printed at most this many times per run (the rest are counted).
 const MAX_PRINTED_WARNINGS: usize = 20;
+
+/// Warning and error events kept whole in the summary (the rest are
+/// counted by kind; every event is on `/events` in the MCAP).
+pub const FIRST_WARNINGS: usize = 5;
+
+/// The warning and error events of a run, summarised for the `--json`
+/// summary: a long run can have thousands (one `command_stale` per late
+/// command), which as a list buried everything else.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct WarningSummary {
+    /// Warning and error events seen.
+    pub total: u64,
+    /// Count per event code name.
+    pub by_kind: BTreeMap<&'static str, u64>,
+    /// The first [`FIRST_WARNINGS`] events, whole.
+    pub first: Vec<WarningEvent>,
+}
+
+/// One warning or error event.
+#[derive(Debug, Clone, Serialize)]
+pub struct WarningEvent {
+    /// Event code name.
+    pub code: &'static str,
+    /// `plant`, `controller`, `recorder` or `launcher`.
+    pub source: &'static str,
+    /// `warn` or `error`.
+    pub level: &'static str,
+    /// Plant time the event refers to, seconds (`null` if none).
+    pub t_s: Option<f64>,
+    /// Sample number the event refers to.
+    pub sequence: u64,
+    /// The event's text.
+    pub text: String,
+}
+
+impl WarningSummary {
+    fn add(&mut self, event: &Event) {
+        self.total += 1;
+        *self.by_kind.entry(event.code_name()).or_default() += 1;
+        if self.first.len() < FIRST_WARNINGS {
+            self.first.push(WarningEvent {
+                code: event.code_name(),
+                source: source_name(event.source),
+                level: if event.level >= EventLevel::Error as u32 {
+                    "error"
+                } else {
+                    "warn"
+                },
+                t_s: event.time_s.is_finite().then_some(event.time_s),
+                sequence: event.sequence,
+                text: event.text().to_string(),
+            });
+        }
+    }
+}
+
+fn source_name(source: u32) -> &'static str {
+    match source {
+        s if s == EventSource::Plant as u32 => "plant",
+        s if s == EventSource::Controller as u32 => "controller",
+        s if s == EventSource::Recorder as u32 => "recorder",
+        _ => "launcher",
+    }
+}
 
 /// The launcher's view of a run.
 pub struct Progress {
@@ -28,10 +95,10 @@ pub struct Progress {
     pub last_sample: Option<StateSample>,
     /// The newest diagnostics.
     pub last_diagnostics: Option<Diagnostics>,
-    /// Warnings and errors seen.
-    pub warnings: usize,
-    /// Rejected-sample and rejected-command events seen, by code name.
-    pub event_names: Vec<&'static str>,
+    /// Warning and error events, by kind.
+    pub warnings: WarningSummary,
+    /// The recorder's first error event (`recording failed: …`).
+    pub recorder_error: Option<String>,
     /// The plant's newest handshake report (what it says it does).
     pub plant_report: Option<PlantReport>,
     /// The highest sample number the controller has answered.
@@ -60,8 +127,8 @@ impl Progress {
             last_printed_sequence: None,
             last_sample: None,
             last_diagnostics: None,
-            warnings: 0,
-            event_names: Vec::new(),
+            warnings: WarningSummary::default(),
+            recorder_error: None,
             plant_report: None,
             answered: None,
             refusal: None,
@@ -116,17 +183,15 @@ impl Progress {
         if mismatch && event.level >= EventLevel::Error as u32 && self.refusal.is_none() {
             self.refusal = Some(format!("{}: {}", event.code_name(), event.text()));
         }
-        self.warnings += 1;
-        if self.event_names.len() < 1024 {
-            self.event_names.push(event.code_name());
+        if event.source == EventSource::Recorder as u32
+            && event.level >= EventLevel::Error as u32
+            && self.recorder_error.is_none()
+        {
+            self.recorder_error = Some(event.text().to_string());
         }
-        if !self.quiet && self.warnings <= MAX_PRINTED_WARNINGS {
-            let source = match event.source {
-                1 => "plant",
-                2 => "controller",
-                3 => "recorder",
-                _ => "launcher",
-            };
+        self.warnings.add(event);
+        if !self.quiet && self.warnings.total <= MAX_PRINTED_WARNINGS as u64 {
+            let source = source_name(event.source);
             eprintln!("  [{source}] {}: {}", event.code_name(), event.text());
         }
     }
