@@ -218,6 +218,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }
     };
 
+    // The recorder's `stopping` event (an error says why the recording
+    // failed) was published after the last drain.
+    let _ = progress.step(Duration::ZERO);
     let recording_error = recording_problem(
         &files.mcap,
         recorder_status,

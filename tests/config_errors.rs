@@ -216,3 +216,100 @@ fn run_rejects_bad_flag_values_naming_flag_and_value() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_unclosed_toml_value_quotes_the_line_that_opened_it() {
+    let id = run_id("cfg-open");
+    let dir = temp_dir(&id);
+    for (toml, line) in [
+        (
+            "mode = \"lockstep\"\nx0 = [\nt_max = 3\n",
+            "line 2: 'x0 = ['",
+        ),
+        (
+            "mode = \"lockstep\"\nt_max = 3\nx0 = [\n",
+            "line 3: 'x0 = ['",
+        ),
+        // A value that is wrong on its own line is quoted as before.
+        (
+            "mode = \"lockstep\"\nt_max = \"3\"\n",
+            "line 2: 't_max = \"3\"'",
+        ),
+    ] {
+        let path = dir.join("open.toml");
+        std::fs::write(&path, toml).unwrap();
+        let out = minmax(&["run", "--config", path.to_str().unwrap(), "--quiet"]);
+        assert_bad_input(toml, &out, &[line]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_output_dir_that_is_a_file_or_read_only_is_named() {
+    let id = run_id("cfg-outdir");
+    let dir = temp_dir(&id);
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let mut args = vec!["run", "--run-id", &id];
+    args.extend_from_slice(BASE);
+    let file_arg = file.to_str().unwrap();
+    let out = minmax(&[&args[..], &["--output-dir", file_arg, "--quiet"]].concat());
+    assert_bad_input("--output-dir a file", &out, &["--output-dir", file_arg]);
+    // Read-only: a read-only file system (/proc), and (unless root, who
+    // may write anyway) a directory without write permission.
+    let out = minmax(&[&args[..], &["--output-dir", "/proc/mmpc-runs", "--quiet"]].concat());
+    assert_bad_input(
+        "--output-dir /proc",
+        &out,
+        &["--output-dir", "/proc/mmpc-runs"],
+    );
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        use std::os::unix::fs::PermissionsExt;
+        let read_only = dir.join("read-only");
+        std::fs::create_dir(&read_only).unwrap();
+        std::fs::set_permissions(&read_only, std::fs::Permissions::from_mode(0o555)).unwrap();
+        let arg = read_only.to_str().unwrap();
+        let out = minmax(&[&args[..], &["--output-dir", arg, "--quiet"]].concat());
+        assert_bad_input("--output-dir read-only", &out, &["--output-dir", arg]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn recorder_flags_with_negative_values_are_refused_by_name() {
+    let id = run_id("cfg-rec");
+    let dir = temp_dir(&id);
+    let output = dir.join("x.mcap");
+    let output = output.to_str().unwrap();
+    for (flag, value) in [
+        ("--flush-interval-s", "-1"),
+        ("--flush-interval-s", "0"),
+        ("--linger-s", "-1"),
+        ("--linger-s", "-0.5"),
+    ] {
+        let out = minmax(&[
+            "recorder", "record", "--run-id", &id, "--output", output, flag, value,
+        ]);
+        assert_bad_input(&format!("{flag} {value}"), &out, &[flag, value]);
+        assert!(
+            !String::from_utf8_lossy(&out.stderr).contains("unexpected argument"),
+            "clap took {value} for a flag"
+        );
+    }
+    assert!(!dir.join("x.mcap").exists(), "nothing may be written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn recorder_verify_of_a_missing_file_prints_the_os_error_once() {
+    let out = minmax(&["recorder", "verify", "/nonexistent/run.mcap"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("/nonexistent/run.mcap"), "{stderr}");
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
+}

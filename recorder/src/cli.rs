@@ -250,7 +250,11 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
         Err(error) => {
             let text = format!("recording failed: {error}");
             subscriptions.publish_event(EventLevel::Error, EventCode::Stopping, &text);
-            return Err(error).context(format!("recorder for run '{}'", args.run_id));
+            // Handled here, not by `main`: after a SIGTERM `main` would
+            // take any error for one caused by the signal and exit 143,
+            // while this is a failure of the recording (exit 1).
+            eprintln!("error: recorder for run '{}': {text}", args.run_id);
+            return Ok(ExitCode::FAILURE);
         }
     };
     let mut summary = format!("recorder: wrote {}", output.display());

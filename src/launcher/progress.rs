@@ -221,3 +221,41 @@ impl Progress {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::contract::EventCode;
+
+    fn event(code: EventCode, k: u64) -> Event {
+        Event::new(
+            EventSource::Controller,
+            EventLevel::Warn,
+            code,
+            k as f64 * 0.1,
+            k,
+            "late",
+        )
+    }
+
+    #[test]
+    fn warnings_are_counted_by_kind_and_only_the_first_kept_whole() {
+        let mut summary = WarningSummary::default();
+        for k in 0..700 {
+            summary.add(&event(EventCode::CommandStale, k));
+        }
+        for k in 0..3 {
+            summary.add(&event(EventCode::DeadlineOverrun, k));
+        }
+        assert_eq!(summary.total, 703);
+        assert_eq!(summary.by_kind["command_stale"], 700);
+        assert_eq!(summary.by_kind["deadline_overrun"], 3);
+        assert_eq!(summary.first.len(), FIRST_WARNINGS);
+        assert_eq!(summary.first[0].sequence, 0);
+        assert_eq!(summary.first[0].source, "controller");
+        assert_eq!(summary.first[0].text, "late");
+        let json = serde_json::to_value(&summary).expect("serialises");
+        assert_eq!(json["by_kind"]["command_stale"], 700);
+        assert_eq!(json["first"].as_array().map(Vec::len), Some(FIRST_WARNINGS));
+    }
+}

@@ -156,20 +156,11 @@ fn a_robot_behind_a_lossy_udp_link_reaches_the_target_and_reports_its_losses() {
         lost > 0,
         "5 % loss each way, yet no measurement lost: {stats}"
     );
-    let warnings: Vec<&str> = summary["warnings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter_map(|w| w.as_str())
-        .collect();
-    let seen = warnings
-        .iter()
-        .filter(|w| **w == "measurement_lost")
-        .count();
-    assert_eq!(
-        seen as u64, lost,
-        "one event per lost measurement: {warnings:?}"
-    );
+    let warnings = &summary["warnings"];
+    let seen = warnings["by_kind"]["measurement_lost"]
+        .as_u64()
+        .unwrap_or(0);
+    assert_eq!(seen, lost, "one event per lost measurement: {warnings}");
     // 5 % of the commands are lost too; the robot's replies show it
     // (≈ 170 commands: none lost has probability < 1e-3).
     assert!(
