@@ -8,7 +8,8 @@
 //! X left or t-max) shuts down in order: the plant exits after its stop
 //! answer, then the controller and the recorder get SIGTERM. The summary
 //! names the MCAP file. Exit code: 0 Θ reached, 3 not reached, 4 left X,
-//! 1 a process failed, 2 bad input, 130 / 143 interrupted by SIGINT /
+//! 1 a process failed, 2 bad input, 6 contract mismatch, 7 not fully
+//! recorded ([`recording`]), 130 / 143 interrupted by SIGINT /
 //! SIGTERM (the controller is stopped first, so the plant's last command is
 //! a stop; then the plant; then the recorder finishes the file). The
 //! children run in their own process group, so a terminal's Ctrl-C reaches

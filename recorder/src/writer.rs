@@ -44,7 +44,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WriterSettings {
     /// Longest time a received message may stay only in memory, seconds.
-    /// This bounds the loss on SIGKILL. Must be finite and `> 0`. Default 1.
+    /// This bounds the loss on SIGKILL. Must be finite and `> 0`. Default
+    /// 0.25: a SIGKILL lost 0.17 s of a realtime run on average (0.82 s at
+    /// 1 s) for a file 10 % larger (docs/reliability.md, "Loss at a kill").
     pub flush_interval_s: f64,
     /// zstd level (1–19; 0 means zstd's default, 3). Default 3.
     pub zstd_level: u32,
@@ -54,9 +56,9 @@ pub struct WriterSettings {
 }
 
 impl WriterSettings {
-    /// The defaults: flush every second, zstd level 3, 4 MiB chunks.
+    /// The defaults: flush every 0.25 s, zstd level 3, 4 MiB chunks.
     pub const DEFAULT: WriterSettings = WriterSettings {
-        flush_interval_s: 1.0,
+        flush_interval_s: 0.25,
         zstd_level: 3,
         chunk_size_bytes: 4 * 1024 * 1024,
     };

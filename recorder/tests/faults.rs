@@ -263,3 +263,15 @@ fn the_schema_check_catches_a_foxglove_message_missing_a_required_field() {
         "{report}"
     );
 }
+
+#[test]
+fn a_file_that_cannot_be_written_fails_at_start_without_a_panic() {
+    // /dev/full: the header write fails with ENOSPC. Was: a panic in the
+    // mcap writer's drop ("self.writer should never be None").
+    let error = RecordingWriter::create(std::path::Path::new("/dev/full"), WriterSettings::DEFAULT)
+        .err()
+        .expect("/dev/full cannot hold a recording");
+    let text = error.to_string();
+    assert!(text.contains("/dev/full"), "{text}");
+    assert!(text.contains("No space left on device"), "{text}");
+}
