@@ -51,6 +51,16 @@ print(n, first or 0, last, last_state)
 PY
 }
 
+# Starts recorder (interval $3, file $2), controller and plant of run $1;
+# sets rec, ctl and plant to their pids.
+start_run() {
+  "$BIN" recorder record --run-id "$1" --output "$2" --scenario "$WORK/scenario.toml" \
+    --flush-interval-s "$3" 2>/dev/null & rec=$!
+  sleep 0.5
+  "$BIN" controller --run-id "$1" --scenario "$WORK/scenario.toml" 2>/dev/null & ctl=$!
+  "$BIN" plant --run-id "$1" --scenario "$WORK/scenario.toml" --ignore-target 2>/dev/null & plant=$!
+}
+
 echo "| flush interval | trials | time lost at SIGKILL, s (mean / max) | messages lost (mean / max) | bytes of a 6 s run |"
 echo "|---|---|---|---|---|"
 for interval in "${INTERVALS[@]}"; do
@@ -58,11 +68,7 @@ for interval in "${INTERVALS[@]}"; do
   for trial in $(seq 1 "$TRIALS"); do
     id="kill-loss-$$-$trial-${interval/./_}"
     out="$WORK/$id.mcap"
-    "$BIN" recorder record --run-id "$id" --output "$out" --scenario "$WORK/scenario.toml" \
-      --flush-interval-s "$interval" 2>/dev/null & rec=$!
-    sleep 0.5
-    "$BIN" controller --run-id "$id" --scenario "$WORK/scenario.toml" 2>/dev/null & ctl=$!
-    "$BIN" plant --run-id "$id" --scenario "$WORK/scenario.toml" --ignore-target 2>/dev/null & plant=$!
+    start_run "$id" "$out" "$interval"
     sleep "$(awk -v s="$RANDOM" 'BEGIN { printf "%.3f", 2.5 + (s % 1000) / 1000 }')"
     kill_ns=$(date +%s%N); kill -KILL "$rec"
     kill -TERM "$ctl" "$plant" 2>/dev/null || true
@@ -75,11 +81,7 @@ for interval in "${INTERVALS[@]}"; do
   # A whole run of 6 s: what the interval costs in file size.
   id="kill-loss-$$-size-${interval/./_}"
   out="$WORK/$id.mcap"
-  "$BIN" recorder record --run-id "$id" --output "$out" --scenario "$WORK/scenario.toml" \
-    --flush-interval-s "$interval" 2>/dev/null & rec=$!
-  sleep 0.5
-  "$BIN" controller --run-id "$id" --scenario "$WORK/scenario.toml" 2>/dev/null & ctl=$!
-  "$BIN" plant --run-id "$id" --scenario "$WORK/scenario.toml" --ignore-target 2>/dev/null & plant=$!
+  start_run "$id" "$out" "$interval"
   sleep 6
   kill -TERM "$ctl" "$plant" 2>/dev/null || true
   wait "$ctl" "$plant" 2>/dev/null || true
