@@ -164,8 +164,8 @@ fn a_robot_behind_a_lossy_udp_link_reaches_the_target_and_reports_its_losses() {
     // 5 % of the commands are lost too; the robot's replies show it
     // (≈ 170 commands: none lost has probability < 1e-3).
     assert!(
-        warnings.contains(&"actuation_lost"),
-        "no lost command reported: {warnings:?}"
+        warnings["by_kind"]["actuation_lost"].as_u64().unwrap_or(0) > 0,
+        "no lost command reported: {warnings}"
     );
     let mcap = PathBuf::from(summary["files"]["mcap"].as_str().unwrap());
     assert_eq!(events_with_code(&mcap, "measurement_lost") as u64, lost);
