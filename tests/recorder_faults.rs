@@ -69,14 +69,15 @@ fn children_of(pid: u32) -> Vec<u32> {
         .collect()
 }
 
-/// Waits until the recording has had its first flush (more than header
-/// and metadata on disk) and returns the recorder's pid.
+/// Waits until the recording has had several flushes (30 kB: the first
+/// chunk alone, schemas and a few samples, is ≈ 10 kB) and returns the
+/// recorder's pid.
 fn recorder_once_flushed(launcher: &Child, mcap: &Path) -> u32 {
     let start = Instant::now();
     loop {
         let size = std::fs::metadata(mcap).map(|m| m.len()).unwrap_or(0);
         let children = children_of(launcher.id());
-        if size > 8_000 && children.len() >= 3 {
+        if size > 30_000 && children.len() >= 3 {
             return children[0];
         }
         assert!(
