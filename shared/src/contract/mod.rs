@@ -41,6 +41,7 @@ pub mod liveness;
 mod names;
 mod payloads;
 pub mod ports;
+pub mod python;
 mod qos;
 pub mod stale;
 
