@@ -20,14 +20,11 @@ use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(20);
 
+/// The example's Python plant with test faults (`tests/python_plant/faulty_plant.py`).
 fn python_plant(id: &str, extra: &[&str]) -> Child {
-    let script =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python_plant/plant.py");
-    std::process::Command::new(python())
-        .arg(&script)
+    python_script("tests/python_plant/faulty_plant.py")
         .args(["--run-id", id])
         .args(extra)
-        .env("IOX2_LOG_LEVEL", "Error")
         .stdout(Stdio::null())
         .spawn()
         .unwrap()
@@ -79,7 +76,7 @@ fn a_plant_with_another_delta_is_refused() {
 
 #[test]
 fn a_lockstep_plant_under_a_realtime_run_is_refused() {
-    let (code, summary, mut plant) = run_pair("hs-mode", "realtime", &[]);
+    let (code, summary, mut plant) = run_pair("hs-mode", "realtime", &["--mode", "lockstep"]);
     assert_refused(code, &summary, "handshake_mismatch");
     let _ = plant.kill();
     let _ = plant.wait();

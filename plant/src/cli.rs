@@ -60,9 +60,6 @@ pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
         .map_err(|e| BadInput(e.to_string()))?;
     ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
     let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
-    // The plant's report (handshake): published before the run starts and
-    // kept published while the guard lives.
-    let _report = crate::handshake::confirm(&scenario).context("publishing the plant report")?;
     let options = RunOptions {
         raw_latencies: args.stats_raw,
         ignore_target: args.ignore_target,

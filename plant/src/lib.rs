@@ -15,7 +15,6 @@
 
 pub mod cli;
 pub mod command_check;
-pub mod handshake;
 pub mod runtime;
 pub mod simulator;
 pub mod stats;

@@ -123,3 +123,18 @@ pub fn python() -> PathBuf {
     );
     path
 }
+
+/// A command that runs `script` (relative to the workspace root) with the
+/// project's Python and this checkout's `python/` package first on the path
+/// (so a test runs the package as checked out, even if an older copy is
+/// installed in the venv).
+pub fn python_script(script: &str) -> std::process::Command {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut command = std::process::Command::new(python());
+    command
+        .arg(root.join(script))
+        .env("PYTHONPATH", root.join("python"))
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .env("IOX2_LOG_LEVEL", "Error");
+    command
+}

@@ -18,7 +18,9 @@
 //!   runtime has held `u = 0` since the watchdog timeout anyway).
 
 use crate::protocol::{decode, encode, Datagram, MAX_DATAGRAM};
-use plant::runtime::{DriverContext, DriverTiming, IntervalTruth, Measurement, PlantDriver};
+use plant::runtime::{
+    DriverContext, DriverIdentity, DriverTiming, IntervalTruth, Measurement, PlantDriver,
+};
 use shared::contract::{EventCode, EventLevel};
 use shared::unicycle::{UnicycleControl, UnicycleState};
 use std::io::ErrorKind;
@@ -240,5 +242,13 @@ impl PlantDriver for UdpDriver {
             self.send(&Datagram::Command { id, u: [0.0, 0.0] })?;
         }
         Ok(())
+    }
+
+    /// Reported in the handshake as hardware named `udp robot <address>`.
+    fn identity(&self) -> DriverIdentity {
+        DriverIdentity {
+            name: format!("udp robot {}", self.settings.robot),
+            ..DriverIdentity::by_timing(Self::TIMING)
+        }
     }
 }

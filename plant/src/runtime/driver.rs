@@ -107,6 +107,37 @@ impl DriverContext<'_> {
     }
 }
 
+/// Who a driver is, for the plant's handshake report
+/// ([`shared::contract::PlantReport`]), which the runtime publishes for
+/// every driver before the first sample.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DriverIdentity {
+    /// The plant's name (at most 32 bytes are sent).
+    pub name: String,
+    /// A [`shared::contract::handshake::plant_kind`] value.
+    pub kind: u32,
+    /// The disturbance it applies (`none`, `const:0.1`, `unknown`); `None`:
+    /// the scenario's for a simulator, `unknown` for hardware.
+    pub disturbance: Option<String>,
+}
+
+impl DriverIdentity {
+    /// The default of a driver with this timing: the project's simulator or
+    /// unnamed hardware.
+    pub fn by_timing(timing: DriverTiming) -> Self {
+        use shared::contract::handshake::plant_kind;
+        let (name, kind) = match timing {
+            DriverTiming::Simulated => ("minmax-mpc plant", plant_kind::SIMULATOR),
+            DriverTiming::WallClock => ("hardware", plant_kind::HARDWARE),
+        };
+        Self {
+            name: name.to_string(),
+            kind,
+            disturbance: None,
+        }
+    }
+}
+
 /// A plant's hardware (or simulator) behind the runtime.
 ///
 /// The runtime calls, in order: [`on_start`](Self::on_start) once, then per
@@ -146,4 +177,10 @@ pub trait PlantDriver {
 
     /// After `stop`: release the hardware. Default: nothing.
     fn on_shutdown(&mut self) {}
+
+    /// Who this plant is, for its handshake report. Default:
+    /// [`DriverIdentity::by_timing`].
+    fn identity(&self) -> DriverIdentity {
+        DriverIdentity::by_timing(Self::TIMING)
+    }
 }

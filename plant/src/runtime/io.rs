@@ -7,11 +7,12 @@
 //! [`ManualClock`](super::ManualClock): the test's I/O advances the clock
 //! when the loop waits, so every deadline is hit exactly and nothing sleeps.
 
+use shared::contract::handshake::ReportPublisher;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
-    Command, Event, EventCode, EventLevel, EventSource, GroundTruth, ServiceNames, StateSample,
-    COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS,
+    Command, Event, EventCode, EventLevel, EventSource, GroundTruth, PlantReport, ServiceNames,
+    StateSample, COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS,
 };
 use std::time::Duration;
 
@@ -52,6 +53,9 @@ pub trait ContractIo {
     fn check_peers(&mut self, time_s: f64, sequence: u64) -> PeerReport;
     /// Connects late subscribers to the state history and wakes them.
     fn redeliver_state(&mut self) -> Result<(), PortIoError>;
+    /// Publishes the plant's handshake report for run `run_id` and keeps
+    /// it available to late subscribers until the I/O is dropped.
+    fn publish_report(&mut self, run_id: &str, report: PlantReport) -> Result<(), PortOpenError>;
 }
 
 /// The plant's ports.
@@ -86,6 +90,8 @@ pub struct IpcIo<'a> {
     ports: PlantPorts,
     liveness: Liveness,
     launcher_gone: bool,
+    /// Keeps the handshake report published (a thread refreshing it).
+    report: Option<ReportPublisher>,
 }
 
 impl<'a> IpcIo<'a> {
@@ -96,6 +102,7 @@ impl<'a> IpcIo<'a> {
             ports,
             liveness,
             launcher_gone: false,
+            report: None,
         }
     }
 }
@@ -171,5 +178,10 @@ impl ContractIo for IpcIo<'_> {
     fn redeliver_state(&mut self) -> Result<(), PortIoError> {
         self.ports.state.update_connections()?;
         self.ports.state.notify()
+    }
+
+    fn publish_report(&mut self, run_id: &str, report: PlantReport) -> Result<(), PortOpenError> {
+        self.report = Some(ReportPublisher::start(run_id, report)?);
+        Ok(())
     }
 }

@@ -56,7 +56,9 @@ pub mod realtime;
 mod tests;
 
 pub use clock::{Clock, ManualClock, WallClock};
-pub use driver::{DriverContext, DriverTiming, IntervalTruth, Measurement, PlantDriver};
+pub use driver::{
+    DriverContext, DriverIdentity, DriverTiming, IntervalTruth, Measurement, PlantDriver,
+};
 pub use io::{ContractIo, IpcIo, PeerReport, PlantPorts};
 
 use crate::command_check::check_command;
@@ -65,8 +67,8 @@ use crate::watchdog::Held;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::{create_run_node, PortIoError, PortOpenError};
 use shared::contract::{
-    state_flags, Command, Event, EventCode, EventLevel, EventSource, GroundTruth, ServiceNames,
-    StateSample,
+    state_flags, Command, Event, EventCode, EventLevel, EventSource, GroundTruth, PlantReport,
+    ServiceNames, StateSample,
 };
 use shared::model::{BangBangDesign, Model};
 use shared::scenario::{ClockMode, Scenario};
@@ -240,19 +242,35 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
         Ok(())
     }
 
-    /// Where the plant confirms the run's scenario before its first sample.
-    ///
-    /// The run-scenario handshake (issue 12, item 1: the run publishes its
-    /// scenario, the plant reads it and confirms δ, mode, x0 and Θ) plugs
-    /// in here: read the published scenario, compare it with what this
-    /// plant will do (`self.model`, `self.mode`, `self.settings`) and
-    /// publish the confirmation, or return an error on a mismatch before a
-    /// single sample is published. `self.scenario` holds the scenario the
-    /// plant was started with, and `D::TIMING` tells a simulator from
-    /// hardware. Until that service exists the plant takes its scenario
-    /// from the file the launcher wrote.
+    /// Where the plant confirms the run's scenario before its first sample:
+    /// it publishes its [`PlantReport`] — what it will do: the mode, δ and
+    /// watchdog timeout it runs with, the scenario's x0, and the driver's
+    /// [`identity`](PlantDriver::identity) — on `mmpc/<run_id>/plant/report`
+    /// (kept available to late subscribers for the whole run). The
+    /// controller compares it with the scenario it announced and refuses a
+    /// mismatch. Every driver gets this, the simulator and
+    /// `examples/udp_robot` alike. Without a scenario
+    /// ([`Runtime::with_scenario`] not called: unit tests) nothing is sent.
     fn confirm_scenario(&mut self) -> Result<(), RunError> {
-        let _started_with = self.scenario.as_ref();
+        let Some(scenario) = self.scenario.as_ref() else {
+            return Ok(());
+        };
+        let identity = self.driver.identity();
+        let disturbance = identity.disturbance.unwrap_or_else(|| match D::TIMING {
+            DriverTiming::Simulated => scenario.disturbance.clone(),
+            DriverTiming::WallClock => "unknown".to_string(),
+        });
+        let report = PlantReport::new(
+            &identity.name,
+            identity.kind,
+            self.mode,
+            self.model.params().delta,
+            &scenario.x0,
+            self.settings.watchdog_timeout_s,
+            &disturbance,
+        );
+        let run_id = scenario.run_id.clone();
+        self.io.publish_report(&run_id, report)?;
         Ok(())
     }
 

@@ -38,6 +38,8 @@ struct Log {
     states: Vec<(Duration, StateSample)>,
     truths: Vec<GroundTruth>,
     events: Vec<Event>,
+    /// Each handshake report with its run id and the samples sent before it.
+    reports: Vec<(String, PlantReport, usize)>,
 }
 
 impl Log {
@@ -133,6 +135,12 @@ impl ContractIo for ScriptedIo {
         PeerReport::default()
     }
     fn redeliver_state(&mut self) -> Result<(), PortIoError> {
+        Ok(())
+    }
+    fn publish_report(&mut self, run_id: &str, report: PlantReport) -> Result<(), PortOpenError> {
+        let mut log = self.log.borrow_mut();
+        let sent = log.states.len();
+        log.reports.push((run_id.to_string(), report, sent));
         Ok(())
     }
 }
@@ -453,4 +461,63 @@ fn lockstep_with_the_simulator_steps_exactly_like_the_simulator_alone() {
         oracle.advance(&UnicycleControl::from([v, v]));
     }
     assert_eq!(log.states.len(), 6);
+}
+
+/// Every driver's run publishes one handshake report, before its first
+/// sample, with the runtime's mode and δ and the driver's identity.
+#[test]
+fn the_start_phase_publishes_one_report_for_any_driver() {
+    use shared::contract::handshake::{plant_kind, MODE_LOCKSTEP, MODE_REALTIME};
+    let scenario = |mode| Scenario {
+        run_id: "rt-report".into(),
+        mode,
+        disturbance: "const:0.1".into(),
+        ..Scenario::default()
+    };
+    let clock = ManualClock::default();
+    let (io, log) = ScriptedIo::new(&clock, answering(ms(7.0), 0..0));
+    let sim = Simulator::new(
+        model(),
+        DisturbanceSpec::None,
+        Unicycle::state(0.5, 0.2, 1.0),
+    );
+    let runtime = Runtime::new(sim, io, clock, model(), settings(3), ClockMode::Lockstep).unwrap();
+    runtime
+        .with_scenario(&scenario(ClockMode::Lockstep))
+        .run(Duration::ZERO)
+        .unwrap();
+    let reports = log.borrow().reports.clone();
+    assert_eq!(reports.len(), 1);
+    let (run_id, report, samples_before) = &reports[0];
+    assert_eq!((run_id.as_str(), *samples_before), ("rt-report", 0));
+    assert_eq!(
+        (report.kind, report.mode),
+        (plant_kind::SIMULATOR, MODE_LOCKSTEP)
+    );
+    assert_eq!(report.delta_s, DELTA);
+    assert_eq!(report.disturbance(), "const:0.1");
+
+    let clock = ManualClock::default();
+    let (io, log) = ScriptedIo::new(&clock, answering(ms(2.0), 0..0));
+    let robot = FakeRobot {
+        clock: clock.clone(),
+        lose: Vec::new(),
+        holds: HoldLog::default(),
+        stops: Rc::default(),
+    };
+    let runtime =
+        Runtime::new(robot, io, clock, model(), settings(3), ClockMode::Realtime).unwrap();
+    runtime
+        .with_scenario(&scenario(ClockMode::Realtime))
+        .run(Duration::ZERO)
+        .unwrap();
+    let reports = log.borrow().reports.clone();
+    assert_eq!(reports.len(), 1);
+    let report = reports[0].1;
+    assert_eq!(
+        (report.kind, report.mode),
+        (plant_kind::HARDWARE, MODE_REALTIME)
+    );
+    assert_eq!(report.disturbance(), "unknown");
+    assert_eq!(report.watchdog_timeout_s, 2.0 * DELTA);
 }
