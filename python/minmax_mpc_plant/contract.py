@@ -109,6 +109,10 @@ class EventCode(enum.IntEnum):
     ACTUATION_LOST = 71
 
 
+# A STOP with one of these reasons: the controller refuses the run (launcher exit 6).
+REFUSAL_CODES = frozenset({EventCode.HANDSHAKE_MISMATCH, EventCode.DELTA_MISMATCH, EventCode.MODE_MISMATCH, EventCode.TARGET_CLAIM_MISMATCH})
+
+
 class Qos(NamedTuple):
     """The settings every process opens a topic with (open_or_create)."""
 

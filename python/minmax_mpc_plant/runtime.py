@@ -320,9 +320,9 @@ class PlantRuntime:
             self.stats.rejected_commands += 1
             self.event(c.EventLevel.WARN, rejection[0],
                        f"rejected the command answering sample {command.answers_sequence}: {rejection[1]}; holding u = 0")
-        elif u is None and 60 <= command.reason <= 63:
-            # The controller refuses the run (handshake_mismatch, delta_mismatch,
-            # mode_mismatch, target_claim_mismatch): stop, do not go on.
+        elif u is None and command.reason in c.REFUSAL_CODES:
+            # The controller refuses the run (handshake_mismatch, a false
+            # claim, ...): stop, do not go on.
             self._refused = True
         return u
 

@@ -37,6 +37,8 @@ class LayoutTest(unittest.TestCase):
         self.assertEqual(int(c.StateFlags.IN_TARGET | c.StateFlags.FINAL), 5)
         self.assertEqual(c.QOS["state"].history, 1)
         self.assertEqual(c.QOS["command"].history, 0)
+        self.assertIn(c.EventCode.HANDSHAKE_MISMATCH, c.REFUSAL_CODES)
+        self.assertNotIn(c.EventCode.X0_DIFFERS, c.REFUSAL_CODES)
 
 
 if __name__ == "__main__":

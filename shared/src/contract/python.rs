@@ -360,6 +360,16 @@ pub fn python_module() -> Result<String, LayoutError> {
         "Event codes (Event.code); the names are the contract's snake_case names, upper-cased.",
         &codes,
     );
+    let refusals: Vec<String> = EventCode::ALL
+        .iter()
+        .filter(|c| c.is_contract_mismatch())
+        .map(|c| format!("EventCode.{}", c.name().to_uppercase()))
+        .collect();
+    let _ = writeln!(
+        out,
+        "\n\n# A STOP with one of these reasons: the controller refuses the run (launcher exit 6).\nREFUSAL_CODES = frozenset({{{}}})",
+        refusals.join(", ")
+    );
 
     let _ = writeln!(
         out,
