@@ -113,6 +113,12 @@ pub enum RunNote {
         /// `k` the event refers to, if any.
         sequence: Option<u64>,
     },
+    /// The plant had no measurement for sample `k` and did not publish it
+    /// (`measurement_lost`, e.g. a lost packet from the robot).
+    MeasurementLost {
+        /// `k` of the sample that was never published.
+        sequence: u64,
+    },
     /// The controller rejected a sample (`sample_*` and `policy_failed`
     /// events).
     Rejected {
@@ -367,6 +373,9 @@ fn event_note(data: &[u8], log_time: u64) -> Option<RunNote> {
         }),
         "deadline_overrun" => Some(RunNote::Overrun {
             sequence: event.sequence,
+        }),
+        "measurement_lost" if event.source == "plant" => Some(RunNote::MeasurementLost {
+            sequence: event.sequence?,
         }),
         "sample_not_finite"
         | "sample_outside_x"

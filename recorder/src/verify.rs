@@ -8,7 +8,10 @@
 //!
 //! * a gap on the plant's channels (`/plant/state`, `/tf`, `/scene/cone`,
 //!   `/plant/ground_truth`) over which the plant's `overruns` count rose,
-//!   or that a `deadline_overrun` event names;
+//!   or that a `deadline_overrun` event names, or whose every missing `k`
+//!   a plant `measurement_lost` event names (the driver had no measurement,
+//!   so the sample was never published — the controller's `sample_gap`
+//!   warning for the same jump is then explained too);
 //! * a gap in the samples the controller answered (`/controller/diagnostics`,
 //!   `/scene/prediction`) where each missing `k` was rejected by the
 //!   controller (a `sample_*` event naming it), was itself missing from
@@ -137,6 +140,7 @@ const SUPERSEDED: &str = "superseded by a newer sample in a realtime run";
 struct Explainer<'a> {
     appeared: Vec<(&'a str, u64)>,
     overrun_sequences: Vec<u64>,
+    lost: std::collections::BTreeSet<u64>,
     rejected: std::collections::BTreeSet<u64>,
     controller_skipped: Option<u64>,
     state: Option<&'a ChannelScan>,
@@ -148,6 +152,7 @@ impl<'a> Explainer<'a> {
         let mut explainer = Self {
             appeared: Vec::new(),
             overrun_sequences: Vec::new(),
+            lost: Default::default(),
             rejected: Default::default(),
             controller_skipped: None,
             state: scan
@@ -162,6 +167,9 @@ impl<'a> Explainer<'a> {
                     explainer.appeared.push((role.as_str(), *log_time))
                 }
                 RunNote::Overrun { sequence } => explainer.overrun_sequences.extend(*sequence),
+                RunNote::MeasurementLost { sequence } => {
+                    explainer.lost.insert(*sequence);
+                }
                 RunNote::Rejected { sequence } => {
                     explainer.rejected.insert(*sequence);
                 }
@@ -191,6 +199,9 @@ impl<'a> Explainer<'a> {
             .is_some_and(|(before, after)| after > before)
         {
             return Some("the plant's overrun count rose".to_string());
+        }
+        if (u64::from(expected)..u64::from(got)).all(|k| self.lost.contains(&k)) {
+            return Some("the plant's measurement_lost events name every missing sample".into());
         }
         let range = u64::from(expected).saturating_sub(1)..=u64::from(got);
         self.overrun_sequences

@@ -269,6 +269,72 @@ fn a_plant_gap_passes_with_its_overruns_and_fails_without() {
     }
 }
 
+/// A robot driver that lost the measurements of samples 10..13 publishes
+/// `measurement_lost` for each and never publishes those samples; the
+/// controller warns `sample_gap` for the jump 9 → 14. Explained only when
+/// every missing sample has its event.
+#[test]
+fn a_plant_gap_passes_with_a_measurement_lost_event_per_sample_and_fails_without() {
+    for lost_events in [10..14, 10..13] {
+        let path = temp_path(&format!("lost_{}", lost_events.end));
+        let mut recording = start(&path, ClockMode::Realtime);
+        for k in 0..10 {
+            interval(&mut recording, k, ClockMode::Realtime, 0, true);
+        }
+        for k in lost_events.clone() {
+            let lost = Event::new(
+                EventSource::Plant,
+                EventLevel::Warn,
+                EventCode::MeasurementLost,
+                k as f64 * DELTA,
+                k,
+                &format!("no measurement for sample {k}: packet lost"),
+            );
+            recording.on_event(&lost, Instant::now()).expect("event");
+        }
+        let gap = Event::new(
+            EventSource::Controller,
+            EventLevel::Warn,
+            EventCode::SampleGap,
+            14.0 * DELTA,
+            14,
+            "sample_gap: sequence jumped from 9 to 14",
+        );
+        recording.on_event(&gap, Instant::now()).expect("event");
+        for k in 14..20 {
+            interval(&mut recording, k, ClockMode::Realtime, 0, true);
+        }
+        recording.finish().expect("finish");
+        let verdict = verdict(&path);
+        if lost_events.end == 14 {
+            assert!(verdict.passed(), "{:?}", verdict.problems);
+            assert!(
+                verdict
+                    .explained
+                    .iter()
+                    .any(|e| e.contains("/plant/state") && e.contains("measurement_lost")),
+                "{:?}",
+                verdict.explained
+            );
+            assert!(
+                verdict
+                    .explained
+                    .iter()
+                    .any(|e| e.contains("/controller/diagnostics")),
+                "{:?}",
+                verdict.explained
+            );
+        } else {
+            // Sample 13 has no event: the gap is a defect.
+            assert!(
+                has(&verdict, "/plant/state: gap: sequence 10..14"),
+                "{:?}",
+                verdict.problems
+            );
+        }
+    }
+}
+
 #[test]
 fn a_restart_passes_with_its_peer_appeared_event_and_fails_without() {
     for announced in [true, false] {
