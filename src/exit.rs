@@ -15,6 +15,9 @@ pub const COMMANDS_DIFFER: u8 = 5;
 /// `run`: the plant contradicts the scenario (handshake or a sample's
 /// claim: δ, mode, Θ); the run was refused and stopped.
 pub const CONTRACT_MISMATCH: u8 = 6;
+/// `conformance`: the plant broke at least one rule of the contract (the
+/// table says which and why).
+pub const CONFORMANCE_FAILED: u8 = 7;
 
 /// A bad-input error: the message names the flag or key and the value.
 /// The same type the process roles (`plant`, `controller`) raise, so every

@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod closed_loop;
+pub mod conformance;
 pub mod exit;
 pub mod experiments;
 pub mod launcher;

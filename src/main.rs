@@ -9,9 +9,11 @@
 //!
 //! Exit codes: 0 success (for `sim`: Θ reached), 1 failure, 2 bad input
 //! (malformed flags or configuration), 3 ran but did not reach Θ by t-max,
-//! 4 the state left X, 5 (`replay`) a command differs from the recorded one.
+//! 4 the state left X, 5 (`replay`) a command differs from the recorded one,
+//! 6 (`run`) the plant contradicts the scenario, 7 (`conformance`) the plant
+//! broke a rule of the contract.
 
-use minmax_mpc::{exit, experiments, launcher, replay, sim};
+use minmax_mpc::{conformance, exit, experiments, launcher, replay, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -47,6 +49,8 @@ enum Command {
     Experiments(experiments::ExperimentsArgs),
     /// Republish a recording's states to a controller and compare its commands (docs/replay.md).
     Replay(replay::ReplayArgs),
+    /// Drive a plant through the contract's rules and print a pass/fail table (docs/plant-contract.md).
+    Conformance(conformance::ConformanceArgs),
 }
 
 fn main() -> ExitCode {
@@ -85,6 +89,7 @@ fn main() -> ExitCode {
         Command::Recorder(args) => recorder::cli::run(args),
         Command::Experiments(args) => experiments::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Conformance(args) => conformance::run(args),
     };
     match outcome {
         Ok(code) => code,
@@ -109,9 +114,11 @@ impl Command {
     /// keep the default signal behaviour.
     fn uses_iceoryx2(&self) -> bool {
         match self {
-            Command::Run(_) | Command::Plant(_) | Command::Controller(_) | Command::Replay(_) => {
-                true
-            }
+            Command::Run(_)
+            | Command::Plant(_)
+            | Command::Controller(_)
+            | Command::Replay(_)
+            | Command::Conformance(_) => true,
             Command::Recorder(args) => {
                 matches!(args.command, recorder::cli::RecorderCommand::Record(_))
             }

@@ -212,6 +212,14 @@ impl Intake {
                 return Err(Rejection::TargetClaim);
             }
         }
+        if sample.has(state_flags::LEFT_X) && !expect.left_x_claim_possible(sample.state()) {
+            return Err(Rejection::LeftXClaim);
+        }
+        if sample.has(state_flags::TIME_LIMIT) && !expect.time_limit_claim_holds(sample.sequence) {
+            return Err(Rejection::TimeLimitClaim {
+                final_sequence: expect.final_sequence(),
+            });
+        }
         Ok(())
     }
 }
@@ -349,6 +357,24 @@ mod tests {
                 },
                 EventCode::TargetClaimMismatch,
             ),
+            // LEFT_X | FINAL at ‖p‖ = 0.5, far inside X (R = 1).
+            (
+                ClockMode::Lockstep,
+                sample(
+                    3,
+                    state_flags::LOCKSTEP | state_flags::LEFT_X | state_flags::FINAL,
+                ),
+                EventCode::LeftXClaimMismatch,
+            ),
+            // TIME_LIMIT | FINAL at sample 3, long before t_max.
+            (
+                ClockMode::Lockstep,
+                sample(
+                    3,
+                    state_flags::LOCKSTEP | state_flags::TIME_LIMIT | state_flags::FINAL,
+                ),
+                EventCode::TimeLimitClaimMismatch,
+            ),
         ];
         for (mode, bad, code) in cases {
             let mut intake = Intake::new(model());
@@ -380,6 +406,35 @@ mod tests {
             matches!(&actions[..], [Action::Stop(_, r)] if r.code() == EventCode::TargetReached)
         );
         assert_eq!(intake.refused(), None);
+        // True LEFT_X and TIME_LIMIT claims pass: a state just inside X
+        // after an interval in which it left, and the time-limit sample.
+        let a = announcement(ClockMode::Lockstep);
+        let near_edge = a.state_radius - 0.5 * 2.4 * a.delta_s;
+        let mut left = sample(
+            3,
+            state_flags::LOCKSTEP | state_flags::LEFT_X | state_flags::FINAL,
+        );
+        left.state[..3].copy_from_slice(&[near_edge, 0.0, 0.0]);
+        let k = a.final_sequence();
+        let mut timed_out = sample(
+            k,
+            state_flags::LOCKSTEP | state_flags::TIME_LIMIT | state_flags::FINAL,
+        );
+        timed_out.time_s = k as f64 * a.delta_s;
+        for (s, code) in [
+            (left, EventCode::LeftStateConstraint),
+            (timed_out, EventCode::TimeLimit),
+        ] {
+            let mut intake = Intake::new(model());
+            intake.expect(a);
+            let mut actions = Vec::new();
+            intake.offer(s, 1, &mut || false, &mut |a| actions.push(a));
+            assert!(
+                matches!(&actions[..], [Action::Stop(_, r)] if r.code() == code),
+                "{code:?}: {actions:?}"
+            );
+            assert_eq!(intake.refused(), None, "{code:?}");
+        }
     }
 
     proptest! {

@@ -80,6 +80,14 @@ pub enum Rejection {
     },
     /// `IN_TARGET` is set but the state is not in Θ.
     TargetClaim,
+    /// `LEFT_X` is set but the state is too far inside X to have left it
+    /// in the previous interval.
+    LeftXClaim,
+    /// `TIME_LIMIT` is set before the time-limit sample.
+    TimeLimitClaim {
+        /// The time-limit sample, `⌈t_max / δ⌉`.
+        final_sequence: u64,
+    },
     /// The run was refused (a contract mismatch); every sample is stopped.
     Refused(EventCode),
     /// Another publisher's sample took the place of this pending one.
@@ -107,6 +115,8 @@ impl Rejection {
             Self::ModeMismatch { .. } => EventCode::ModeMismatch,
             Self::DeltaMismatch { .. } => EventCode::DeltaMismatch,
             Self::TargetClaim => EventCode::TargetClaimMismatch,
+            Self::LeftXClaim => EventCode::LeftXClaimMismatch,
+            Self::TimeLimitClaim { .. } => EventCode::TimeLimitClaimMismatch,
             Self::Refused(code) => *code,
             Self::Superseded { .. } => EventCode::PeerAppeared,
         }
@@ -152,6 +162,14 @@ impl std::fmt::Display for Rejection {
             Self::TargetClaim => write!(
                 f,
                 "{name}: flagged IN_TARGET, but the state is not in Θ (‖(x, y)‖ ≤ ε1 and |θ| ≤ ε2)"
+            ),
+            Self::LeftXClaim => write!(
+                f,
+                "{name}: flagged LEFT_X, but the state is farther inside X (‖(x, y)‖ ≤ R) than the plant moves in one interval"
+            ),
+            Self::TimeLimitClaim { final_sequence } => write!(
+                f,
+                "{name}: flagged TIME_LIMIT, but t_max is reached only at sample {final_sequence} (⌈t_max / δ⌉)"
             ),
             Self::Refused(code) => write!(
                 f,

@@ -134,6 +134,12 @@ event_codes! {
     /// Controller: the plant reports an x0 other than the scenario's (a
     /// real plant starts where it stands; a warning, not a refusal).
     X0Differs = 64 => "x0_differs",
+    /// Controller: a sample is flagged `LEFT_X` but its state is farther
+    /// inside X than the plant can move in one interval (so the state did
+    /// not leave X in the previous interval).
+    LeftXClaimMismatch = 65 => "left_x_claim_mismatch",
+    /// Controller: a sample is flagged `TIME_LIMIT` before `t_max`.
+    TimeLimitClaimMismatch = 66 => "time_limit_claim_mismatch",
     /// Plant driver: no measurement for a sample (e.g. a lost packet); the
     /// sample is not published and the watchdog keeps running.
     MeasurementLost = 70 => "measurement_lost",
@@ -174,6 +180,8 @@ impl EventCode {
                 | Self::DeltaMismatch
                 | Self::ModeMismatch
                 | Self::TargetClaimMismatch
+                | Self::LeftXClaimMismatch
+                | Self::TimeLimitClaimMismatch
         )
     }
 }
@@ -240,7 +248,7 @@ mod tests {
         for &code in EventCode::ALL {
             assert_eq!(
                 code.is_contract_mismatch(),
-                (60..64).contains(&(code as u32))
+                (60..64).contains(&(code as u32)) || (65..67).contains(&(code as u32))
             );
         }
     }

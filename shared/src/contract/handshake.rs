@@ -259,6 +259,36 @@ impl ScenarioAnnouncement {
         }))
     }
 
+    /// The sequence number of the time-limit sample, `⌈t_max / δ⌉` (the
+    /// plant flags `TIME_LIMIT | FINAL` there).
+    pub fn final_sequence(&self) -> u64 {
+        (self.t_max_s / self.delta_s).ceil() as u64
+    }
+
+    /// Whether a `TIME_LIMIT` claim on sample `sequence` is true: `k ≥
+    /// ⌈t_max / δ⌉`, or `k δ ≥ t_max` within [`TIME_TOLERANCE_S`] (so a
+    /// plant that compares times instead of numbers is not refused for a
+    /// rounding difference).
+    pub fn time_limit_claim_holds(&self, sequence: u64) -> bool {
+        sequence >= self.final_sequence()
+            || sequence as f64 * self.delta_s >= self.t_max_s - TIME_TOLERANCE_S
+    }
+
+    /// Whether a `LEFT_X` claim ("the state left X in the previous
+    /// interval") is possible for the sampled `state`: the unicycle moves at
+    /// most `v_max δ` in an interval, `v_max = (1 + d_max) · 2 · max|u|`, so
+    /// a state that left X (`‖(x, y)‖ > R`) during the interval is at least
+    /// `R − v_max δ` from the origin at its end. A state nearer the origin
+    /// cannot have left X.
+    pub fn left_x_claim_possible(&self, state: &[f64]) -> bool {
+        let [x, y, ..] = state else {
+            return false;
+        };
+        let u_max = self.control_min.abs().max(self.control_max.abs());
+        let reach = (1.0 + self.d_max) * 2.0 * u_max * self.delta_s;
+        x.hypot(*y) >= self.state_radius - reach - TIME_TOLERANCE_S
+    }
+
     /// `time_s` of sample `sequence` is `sequence · δ` (within
     /// [`TIME_TOLERANCE_S`] + 1e-9 relative).
     pub fn time_matches(&self, sequence: u64, time_s: f64) -> bool {

@@ -164,6 +164,13 @@ impl Liveness {
         }
     }
 
+    /// The peers of the run alive at the last check, as (role, pid),
+    /// including those already alive at the first check (which
+    /// [`Liveness::check`] does not report as appeared).
+    pub fn alive(&self) -> impl Iterator<Item = (&str, u32)> + '_ {
+        self.known.iter().map(|k| (k.role.as_str(), k.pid))
+    }
+
     /// When the next check is due.
     pub fn next_check(&self) -> Instant {
         self.next_check
