@@ -355,8 +355,8 @@ pub fn stop(record: &Record, context: &Context) -> Verdict {
         };
     };
     // Resumed: a later interval moves forward again.
-    let resumed =
-        (k + 1..k + 4).any(|j| motion_over(record, j, context.tolerance) == Some(Motion::Forward));
+    let resumed = (k + 1..k + 1 + RESUME_WITHIN)
+        .any(|j| motion_over(record, j, context.tolerance) == Some(Motion::Forward));
     if resumed {
         Verdict::Pass
     } else {
