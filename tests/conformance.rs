@@ -2,7 +2,8 @@
 //! simulator plant passes every rule in both modes, and a plant that
 //! breaks one rule on purpose (`examples/conformance_fixture.rs`, built
 //! here with `cargo build --release --example conformance_fixture`) fails
-//! exactly that rule, with exit code 7.
+//! exactly that rule, with exit code 7. The Python example plant passes
+//! in lockstep (the mode it supports).
 
 mod ipc_support;
 
@@ -187,6 +188,28 @@ fn a_plant_node_named_otherwise_fails_the_naming_rule() {
         "wrong-name",
         &["naming and shutdown"],
     );
+}
+
+/// The Python example plant (written from docs/plant-contract.md alone,
+/// lockstep only) under `conformance --plant external`.
+#[test]
+fn the_python_example_plant_passes_in_lockstep() {
+    let id = run_id("conf-py");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python_plant/plant.py");
+    let mut plant = Command::new(python())
+        .arg(&script)
+        .args(["--run-id", &id])
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (code, table) =
+        conformance(&["--plant", "external", "--run-id", &id, "--mode", "lockstep"]);
+    let _ = wait_status(&mut plant, TIMEOUT);
+    assert_eq!(failed_rules(&table), BTreeSet::new(), "{table:#}");
+    assert_eq!(code, 0);
 }
 
 #[test]
