@@ -7,7 +7,7 @@
 //! Not part of the product.
 //!
 //! ```text
-//! conformance_fixture --run-id ID [--fault none|wrong-delta|ignore-stop|false-target|no-watchdog|accept-stale|wrong-name]
+//! conformance_fixture --run-id ID [--fault none|wrong-delta|ignore-stop|false-target|false-left-x|early-time-limit|no-watchdog|accept-stale|wrong-name]
 //! ```
 
 use anyhow::Context;
@@ -37,6 +37,10 @@ enum Fault {
     IgnoreStop,
     /// Flags sample 8 IN_TARGET although it is far outside Θ.
     FalseTarget,
+    /// Flags sample 8 `LEFT_X | FINAL` although it is far inside X.
+    FalseLeftX,
+    /// Flags sample 8 `TIME_LIMIT | FINAL`, long before t_max.
+    EarlyTimeLimit,
     /// Reports the announced watchdog timeout but never trips.
     NoWatchdog,
     /// Takes every command as answering its current sample (stale and
@@ -65,8 +69,13 @@ struct Faulty<'a> {
 impl ContractIo for Faulty<'_> {
     fn send_state(&mut self, mut sample: StateSample) -> Result<(), PortIoError> {
         self.last_published = sample.sequence;
-        if self.fault == Fault::FalseTarget && sample.sequence == 8 {
-            sample.flags |= state_flags::IN_TARGET;
+        if sample.sequence == 8 {
+            sample.flags |= match self.fault {
+                Fault::FalseTarget => state_flags::IN_TARGET,
+                Fault::FalseLeftX => state_flags::LEFT_X | state_flags::FINAL,
+                Fault::EarlyTimeLimit => state_flags::TIME_LIMIT | state_flags::FINAL,
+                _ => 0,
+            };
         }
         self.inner.send_state(sample)
     }

@@ -38,6 +38,17 @@ fn fixture() -> &'static PathBuf {
     })
 }
 
+/// Starts the fixture plant with `fault` in run `id`.
+fn start_fixture(id: &str, fault: &str) -> std::process::Child {
+    Command::new(fixture())
+        .args(["--run-id", id, "--fault", fault])
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 /// Runs `conformance --json` with `args`; returns the exit code and the
 /// table.
 fn conformance(args: &[&str]) -> (i32, serde_json::Value) {
@@ -85,13 +96,7 @@ fn results(table: &serde_json::Value) -> Vec<(String, String)> {
 /// the exit code and the table.
 fn check_fixture(test: &str, mode: &str, fault: &str) -> (i32, serde_json::Value) {
     let id = run_id(test);
-    let mut plant = Command::new(fixture())
-        .args(["--run-id", &id, "--fault", fault])
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut plant = start_fixture(&id, fault);
     let outcome = conformance(&["--plant", "external", "--run-id", &id, "--mode", mode]);
     let _ = wait_status(&mut plant, TIMEOUT);
     outcome
@@ -210,6 +215,49 @@ fn the_python_example_plant_passes_in_lockstep() {
     let _ = wait_status(&mut plant, TIMEOUT);
     assert_eq!(failed_rules(&table), BTreeSet::new(), "{table:#}");
     assert_eq!(code, 0);
+}
+
+/// The controller checks LEFT_X and TIME_LIMIT claims as it does IN_TARGET:
+/// a false one under `minmax-mpc run` is a named error event and a refused
+/// run (exit 6), never "left X" or "time limit".
+#[test]
+fn false_left_x_and_time_limit_claims_are_refused_by_the_controller() {
+    for (fault, event) in [
+        ("false-left-x", "left_x_claim_mismatch"),
+        ("early-time-limit", "time_limit_claim_mismatch"),
+    ] {
+        let id = run_id("conf-claim");
+        let dir = temp_dir(&id);
+        let mut plant = start_fixture(&id, fault);
+        let mut launcher = spawn(&[
+            "run",
+            "--plant",
+            "external",
+            "--mode",
+            "lockstep",
+            "--policy",
+            "kaux",
+            "--run-id",
+            &id,
+            "--output-dir",
+            dir.to_str().unwrap(),
+            "--json",
+        ]);
+        let code = wait_exit(&mut launcher, TIMEOUT);
+        let mut text = String::new();
+        std::io::Read::read_to_string(launcher.stdout.as_mut().unwrap(), &mut text).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        let _ = plant.kill();
+        let _ = plant.wait();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(code, 6, "{fault}: a refused run exits 6: {summary}");
+        assert_eq!(summary["reached"], false, "{summary}");
+        let warnings = summary["warnings"].to_string();
+        assert!(
+            warnings.contains(event),
+            "{fault}: no {event} in {warnings}"
+        );
+    }
 }
 
 #[test]
