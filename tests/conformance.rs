@@ -195,26 +195,23 @@ fn a_plant_node_named_otherwise_fails_the_naming_rule() {
     );
 }
 
-/// The Python example plant (written from docs/plant-contract.md alone,
-/// lockstep only) under `conformance --plant external`.
+/// The Python example plant (`examples/python_plant` on the `python/`
+/// package) under `conformance --plant external`, in both modes.
 #[test]
-fn the_python_example_plant_passes_in_lockstep() {
-    let id = run_id("conf-py");
-    let script =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python_plant/plant.py");
-    let mut plant = Command::new(python())
-        .arg(&script)
-        .args(["--run-id", &id])
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let (code, table) =
-        conformance(&["--plant", "external", "--run-id", &id, "--mode", "lockstep"]);
-    let _ = wait_status(&mut plant, TIMEOUT);
-    assert_eq!(failed_rules(&table), BTreeSet::new(), "{table:#}");
-    assert_eq!(code, 0);
+fn the_python_example_plant_passes_in_both_modes() {
+    for mode in ["lockstep", "realtime"] {
+        let id = run_id(&format!("conf-py-{mode}"));
+        let mut plant = python_script("examples/python_plant/plant.py")
+            .args(["--run-id", &id])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let (code, table) = conformance(&["--plant", "external", "--run-id", &id, "--mode", mode]);
+        let _ = wait_status(&mut plant, TIMEOUT);
+        assert_eq!(failed_rules(&table), BTreeSet::new(), "{mode}: {table:#}");
+        assert_eq!(code, 0, "{mode}");
+    }
 }
 
 /// The controller checks LEFT_X and TIME_LIMIT claims as it does IN_TARGET:

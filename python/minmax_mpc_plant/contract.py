@@ -105,12 +105,14 @@ class EventCode(enum.IntEnum):
     MODE_MISMATCH = 62
     TARGET_CLAIM_MISMATCH = 63
     X0_DIFFERS = 64
+    LEFT_X_CLAIM_MISMATCH = 65
+    TIME_LIMIT_CLAIM_MISMATCH = 66
     MEASUREMENT_LOST = 70
     ACTUATION_LOST = 71
 
 
 # A STOP with one of these reasons: the controller refuses the run (launcher exit 6).
-REFUSAL_CODES = frozenset({EventCode.HANDSHAKE_MISMATCH, EventCode.DELTA_MISMATCH, EventCode.MODE_MISMATCH, EventCode.TARGET_CLAIM_MISMATCH})
+REFUSAL_CODES = frozenset({EventCode.HANDSHAKE_MISMATCH, EventCode.DELTA_MISMATCH, EventCode.MODE_MISMATCH, EventCode.TARGET_CLAIM_MISMATCH, EventCode.LEFT_X_CLAIM_MISMATCH, EventCode.TIME_LIMIT_CLAIM_MISMATCH})
 
 
 class Qos(NamedTuple):

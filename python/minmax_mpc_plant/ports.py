@@ -19,7 +19,9 @@ class Terminated(Exception):
 
 def create_node(run_id: str, role: str = "plant"):
     """The iceoryx2 node ``mmpc/<run_id>/<role>``: the name the launcher's
-    and controller's liveness checks and the restart rule look for."""
+    and controller's liveness checks and the restart rule look for.
+    iceoryx2's log level comes from IOX2_LOG_LEVEL (default: warnings)."""
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
     name = iox2.NodeName.new(contract.node_name(run_id, role))
     return iox2.NodeBuilder.new().name(name).create(iox2.ServiceType.Ipc)
 
