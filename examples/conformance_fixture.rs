@@ -16,9 +16,9 @@ use plant::runtime::{
     ContractIo, IpcIo, PeerReport, PlantPorts, PlantSettings, Runtime, WallClock,
 };
 use plant::simulator::Simulator;
-use shared::contract::handshake::{plant_kind, read_announcement, PlantReport, ReportPublisher};
+use shared::contract::handshake::{read_announcement, PlantReport};
 use shared::contract::liveness::Liveness;
-use shared::contract::ports::{create_node, create_run_node, PortIoError};
+use shared::contract::ports::{create_node, create_run_node, PortIoError, PortOpenError};
 use shared::contract::{
     command_status, state_flags, Command, Event, GroundTruth, ServiceNames, StateSample,
 };
@@ -64,6 +64,7 @@ struct Faulty<'a> {
     fault: Fault,
     last_published: u64,
     last_control: [f64; 2],
+    announced_watchdog_s: f64,
 }
 
 impl ContractIo for Faulty<'_> {
@@ -123,6 +124,17 @@ impl ContractIo for Faulty<'_> {
     fn redeliver_state(&mut self) -> Result<(), PortIoError> {
         self.inner.redeliver_state()
     }
+    fn publish_report(
+        &mut self,
+        run_id: &str,
+        mut report: PlantReport,
+    ) -> Result<(), PortOpenError> {
+        if self.fault == Fault::NoWatchdog {
+            // Lies: claims the announced timeout it does not enforce.
+            report.watchdog_timeout_s = self.announced_watchdog_s;
+        }
+        self.inner.publish_report(run_id, report)
+    }
 }
 
 fn main() -> anyhow::Result<()> {
@@ -154,16 +166,6 @@ fn main() -> anyhow::Result<()> {
         watchdog_timeout: Some(announcement.watchdog_timeout_s),
         ..Scenario::default()
     };
-    let report = PlantReport::new(
-        "conformance fixture",
-        plant_kind::OTHER,
-        scenario.mode,
-        scenario.params().delta,
-        &scenario.x0,
-        scenario.watchdog_timeout_s(),
-        "none",
-    );
-    let _report = ReportPublisher::start(&args.run_id, report)?;
     let model = Unicycle::new(scenario.params())?;
     let disturbance = scenario.disturbance_spec()?;
     let state = Unicycle::state(x0[0], x0[1], x0[2]);
@@ -183,8 +185,9 @@ fn main() -> anyhow::Result<()> {
         fault: args.fault,
         last_published: 0,
         last_control: [0.0; 2],
+        announced_watchdog_s: announcement.watchdog_timeout_s,
     };
-    let simulator = Simulator::new(model.clone(), disturbance, state);
+    let simulator = Simulator::new(model, disturbance, state);
     Runtime::new(
         simulator,
         io,

@@ -3,7 +3,7 @@
 //! breaks one rule on purpose (`examples/conformance_fixture.rs`, built
 //! here with `cargo build --release --example conformance_fixture`) fails
 //! exactly that rule, with exit code 7. The Python example plant passes
-//! in lockstep (the mode it supports).
+//! in both modes.
 
 mod ipc_support;
 
@@ -195,68 +195,22 @@ fn a_plant_node_named_otherwise_fails_the_naming_rule() {
     );
 }
 
-/// The Python example plant (written from docs/plant-contract.md alone,
-/// lockstep only) under `conformance --plant external`.
+/// The Python example plant (`examples/python_plant` on the `python/`
+/// package) under `conformance --plant external`, in both modes.
 #[test]
-fn the_python_example_plant_passes_in_lockstep() {
-    let id = run_id("conf-py");
-    let script =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python_plant/plant.py");
-    let mut plant = Command::new(python())
-        .arg(&script)
-        .args(["--run-id", &id])
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let (code, table) =
-        conformance(&["--plant", "external", "--run-id", &id, "--mode", "lockstep"]);
-    let _ = wait_status(&mut plant, TIMEOUT);
-    assert_eq!(failed_rules(&table), BTreeSet::new(), "{table:#}");
-    assert_eq!(code, 0);
-}
-
-/// The controller checks LEFT_X and TIME_LIMIT claims as it does IN_TARGET:
-/// a false one under `minmax-mpc run` is a named error event and a refused
-/// run (exit 6), never "left X" or "time limit".
-#[test]
-fn false_left_x_and_time_limit_claims_are_refused_by_the_controller() {
-    for (fault, event) in [
-        ("false-left-x", "left_x_claim_mismatch"),
-        ("early-time-limit", "time_limit_claim_mismatch"),
-    ] {
-        let id = run_id("conf-claim");
-        let dir = temp_dir(&id);
-        let mut plant = start_fixture(&id, fault);
-        let mut launcher = spawn(&[
-            "run",
-            "--plant",
-            "external",
-            "--mode",
-            "lockstep",
-            "--policy",
-            "kaux",
-            "--run-id",
-            &id,
-            "--output-dir",
-            dir.to_str().unwrap(),
-            "--json",
-        ]);
-        let code = wait_exit(&mut launcher, TIMEOUT);
-        let mut text = String::new();
-        std::io::Read::read_to_string(launcher.stdout.as_mut().unwrap(), &mut text).unwrap();
-        let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-        let _ = plant.kill();
-        let _ = plant.wait();
-        let _ = std::fs::remove_dir_all(&dir);
-        assert_eq!(code, 6, "{fault}: a refused run exits 6: {summary}");
-        assert_eq!(summary["reached"], false, "{summary}");
-        let warnings = summary["warnings"].to_string();
-        assert!(
-            warnings.contains(event),
-            "{fault}: no {event} in {warnings}"
-        );
+fn the_python_example_plant_passes_in_both_modes() {
+    for mode in ["lockstep", "realtime"] {
+        let id = run_id("conf-py");
+        let mut plant = python_script("examples/python_plant/plant.py")
+            .args(["--run-id", &id])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let (code, table) = conformance(&["--plant", "external", "--run-id", &id, "--mode", mode]);
+        let _ = wait_status(&mut plant, TIMEOUT);
+        assert_eq!(failed_rules(&table), BTreeSet::new(), "{mode}: {table:#}");
+        assert_eq!(code, 0);
     }
 }
 

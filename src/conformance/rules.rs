@@ -551,8 +551,10 @@ mod tests {
     fn sequence_gaps_need_a_measurement_lost_event() {
         let announcement = ScenarioAnnouncement::from_scenario(&Scenario::default());
         let d = announcement.delta_s;
-        let mut record = Record::default();
-        record.samples = vec![at(0, d, [0.5; 3], 0), at(2, d, [0.5; 3], 0)];
+        let mut record = Record {
+            samples: vec![at(0, d, [0.5; 3], 0), at(2, d, [0.5; 3], 0)],
+            ..Record::default()
+        };
         assert!(
             matches!(sequence_and_time(&record, &context(&announcement)), Verdict::Fail(t) if t.contains("sample 1 missing"))
         );
