@@ -214,6 +214,52 @@ fn the_python_example_plant_passes_in_both_modes() {
     }
 }
 
+/// The controller checks LEFT_X and TIME_LIMIT claims as it does IN_TARGET:
+/// a false one under `minmax-mpc run` is a named error event and a refused
+/// run (exit 6), never "left X" or "time limit".
+#[test]
+fn false_left_x_and_time_limit_claims_are_refused_by_the_controller() {
+    for (fault, event) in [
+        ("false-left-x", "left_x_claim_mismatch"),
+        ("early-time-limit", "time_limit_claim_mismatch"),
+    ] {
+        let id = run_id("conf-claim");
+        let dir = temp_dir(&id);
+        let mut plant = start_fixture(&id, fault);
+        let mut launcher = spawn(&[
+            "run",
+            "--plant",
+            "external",
+            "--mode",
+            "lockstep",
+            "--policy",
+            "kaux",
+            // Far inside X: the default start is on its rim, where a
+            // LEFT_X claim is possible.
+            "--x0=-0.5,0.3,0",
+            "--run-id",
+            &id,
+            "--output-dir",
+            dir.to_str().unwrap(),
+            "--json",
+        ]);
+        let code = wait_exit(&mut launcher, TIMEOUT);
+        let mut text = String::new();
+        std::io::Read::read_to_string(launcher.stdout.as_mut().unwrap(), &mut text).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        let _ = plant.kill();
+        let _ = plant.wait();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(code, 6, "{fault}: a refused run exits 6: {summary}");
+        assert_eq!(summary["reached"], false, "{summary}");
+        let warnings = summary["warnings"].to_string();
+        assert!(
+            warnings.contains(event),
+            "{fault}: no {event} in {warnings}"
+        );
+    }
+}
+
 #[test]
 fn too_short_a_run_is_bad_input() {
     let output = Command::new(BIN)
