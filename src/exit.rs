@@ -15,6 +15,9 @@ pub const COMMANDS_DIFFER: u8 = 5;
 /// `run`: the plant contradicts the scenario (handshake or a sample's
 /// claim: δ, mode, Θ); the run was refused and stopped.
 pub const CONTRACT_MISMATCH: u8 = 6;
+/// `conformance`: the plant broke at least one rule of the contract (the
+/// table says which and why).
+pub const CONFORMANCE_FAILED: u8 = 8;
 
 /// `run`: the run went to its end (it would have exited 0, 3 or 4), but
 /// it is not fully recorded: the recorder died, could not write (disk
