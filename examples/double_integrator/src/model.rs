@@ -119,6 +119,31 @@ impl DoubleIntegrator {
         SVector::from([x1, x2])
     }
 
+    /// The default initial state: at rest, 1.5 m left of the origin.
+    pub fn default_initial_state(&self) -> DiState {
+        Self::state(-0.75 * self.params.position_limit, 0.0)
+    }
+
+    /// The grid over `X0 = [−¾ p, ¾ p] × [−½ v, ½ v]` (`p`, `v` the limits
+    /// of `X`), 9 × 7 states; each is in the playable set (RSC4, checked in
+    /// `tests/robust_stability.rs`).
+    pub fn initial_state_grid(&self) -> Vec<DiState> {
+        let (p, v) = (
+            0.75 * self.params.position_limit,
+            0.5 * self.params.velocity_limit,
+        );
+        let mut grid = Vec::with_capacity(63);
+        for i in 0..9 {
+            for j in 0..7 {
+                grid.push(Self::state(
+                    p * (-1.0 + i as f64 / 4.0),
+                    v * (-1.0 + j as f64 / 3.0),
+                ));
+            }
+        }
+        grid
+    }
+
     /// `s(x) = x1 + x2|x2|/(2a)`: where the worst-case stop from `x` ends
     /// (`σ_aux = −s`).
     pub fn stopping_point(&self, x: &DiState) -> f64 {
@@ -244,3 +269,7 @@ impl BangBangDesign<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for DoubleIntegrato
 
 /// The generic `k_aux` interval is fast enough here (no trigonometry).
 impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for DoubleIntegrator {}
+
+#[cfg(test)]
+#[path = "model_tests.rs"]
+mod tests;
