@@ -123,11 +123,12 @@ fn kaux_reaches_the_target_from_every_initial_state_under_every_disturbance() {
     println!("k_aux: 63 × 5 runs reach Θ, longest {longest} intervals");
 }
 
-/// Every 2nd state of the grid in CI; `-- --ignored` runs all 63.
-fn mpc_grid(m: &DoubleIntegrator, every: usize) {
+#[test]
+fn mpc_reaches_the_target_and_never_plans_worse_than_kaux() {
+    let m = &model();
     for nc in [1, 2] {
         let mut ratios = Vec::new();
-        for x0 in m.initial_state_grid().into_iter().step_by(every) {
+        for x0 in m.initial_state_grid() {
             for disturbance in disturbances(m) {
                 let r = run(m, mpc(nc), x0, disturbance, 20.0);
                 assert!(
@@ -154,17 +155,6 @@ fn mpc_grid(m: &DoubleIntegrator, every: usize) {
             ratios.len(), at(0.1), at(0.5), at(0.9), at(1.0)
         );
     }
-}
-
-#[test]
-fn mpc_reaches_the_target_and_never_plans_worse_than_kaux() {
-    mpc_grid(&model(), 2);
-}
-
-#[test]
-#[ignore = "full grid, about a minute in release"]
-fn mpc_full_grid() {
-    mpc_grid(&model(), 1);
 }
 
 /// Inside Θ the law applies u = 0 and `ẋ2 = d` carries the state out (no

@@ -49,7 +49,7 @@ fn check_rsc5(m: &DoubleIntegrator, states: Vec<DiState>) -> usize {
     let mut failures = 0;
     for x in &states {
         let u = k_aux(m, x);
-        for d in levels(&m) {
+        for d in levels(m) {
             let out = m.step(x, &u, &SVector::from([d]), delta);
             let margin = -out.running_cost - (m.terminal_cost(&out.state) - m.terminal_cost(x));
             if margin < worst.0 {
