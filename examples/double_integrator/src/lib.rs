@@ -53,8 +53,8 @@
 //!    `Θ` (the plant and `sim` stop there) and a prediction stops at the
 //!    first sample in `Θ` (docs/solver.md §2), so no part of the proof
 //!    evaluates the system inside `Θ`. A loop that keeps running after `Θ`
-//!    does leave it, and comes back: `tests/closed_loop.rs` runs 60 s past
-//!    the first entry, the longest excursion is 15 intervals (`N_p` = 60)
+//!    does leave it, and comes back: `tests/closed_loop.rs` runs 60 s from x0
+//!    without stopping at `Θ`; after the first entry the longest excursion is 15 intervals (`N_p` = 60)
 //!    and the state stays within `|x1| ≤ 0.136`, `|x2| ≤ 0.319` (twice `Θ`).
 //! 2. **`k_aux` decides one interval ahead.** With the continuous law
 //!    `σ = −s(x)` held over `δ`, a state on the curve at speed 1.4 m/s
