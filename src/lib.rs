@@ -9,4 +9,8 @@ pub mod exit;
 pub mod experiments;
 pub mod launcher;
 pub mod replay;
+pub mod roles;
 pub mod sim;
+pub mod system;
+
+pub use roles::main_with;

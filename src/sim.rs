@@ -53,6 +53,9 @@ pub struct SimArgs {
     /// Print one JSON object instead of a human summary.
     #[arg(long)]
     pub json: bool,
+    /// The system to simulate (a registered model's name; default: the binary's first).
+    #[arg(long)]
+    pub model: Option<String>,
 }
 
 /// Percentiles of the solve times, microseconds.

@@ -119,6 +119,78 @@ pub struct Scenario {
     pub watchdog_timeout: Option<f64>,
     /// Simulator or external plant.
     pub plant: PlantSource,
+    /// Which registered system runs, and its parameters: `model = "NAME"`,
+    /// or a `[model]` table with `name` and a `[model.params]` table (read
+    /// by the system's own parameter type). Absent: the binary's default
+    /// system.
+    #[serde(skip_serializing_if = "ModelChoice::is_unset")]
+    pub model: ModelChoice,
+}
+
+/// The scenario's model: a registered system's name and its parameter
+/// table (validated by that system, not here: the contract knows no model).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModelChoice {
+    /// The system's name; empty means the binary's default system.
+    pub name: String,
+    /// `[model.params]`, as written.
+    pub params: toml::Table,
+}
+
+impl ModelChoice {
+    /// Neither a name nor parameters.
+    pub fn is_unset(&self) -> bool {
+        self.name.is_empty() && self.params.is_empty()
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ModelChoiceRepr {
+    Name(String),
+    Table(ModelTable),
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelTable {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    params: toml::Table,
+}
+
+impl<'de> Deserialize<'de> for ModelChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        Ok(match ModelChoiceRepr::deserialize(deserializer).map_err(|_| {
+            serde::de::Error::custom(
+                "model: expected a name (model = \"NAME\") or a table with `name` and `params` ([model] name = \"NAME\", [model.params] ...)",
+            )
+        })? {
+            ModelChoiceRepr::Name(name) => Self {
+                name,
+                params: toml::Table::new(),
+            },
+            ModelChoiceRepr::Table(table) => Self {
+                name: table.name,
+                params: table.params,
+            },
+        })
+    }
+}
+
+impl Serialize for ModelChoice {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        if self.params.is_empty() {
+            serializer.serialize_str(&self.name)
+        } else {
+            ModelTable {
+                name: self.name.clone(),
+                params: self.params.clone(),
+            }
+            .serialize(serializer)
+        }
+    }
 }
 
 /// `x0` as exactly three numbers: serde's `[f64; 3]` would silently drop a
@@ -163,6 +235,7 @@ impl Default for Scenario {
             delta: None,
             watchdog_timeout: None,
             plant: PlantSource::default(),
+            model: ModelChoice::default(),
         }
     }
 }
@@ -279,6 +352,22 @@ impl Scenario {
             .validate()
             .map_err(|e| BadInput(format!("--run-id: {e}")))?;
         Ok(scenario)
+    }
+
+    /// The model a scenario file names (`None`: none, the default system).
+    pub fn model_name_in(path: &Path) -> Result<Option<String>, BadInput> {
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            BadInput(
+                ScenarioLoadError::Read {
+                    path: path.to_path_buf(),
+                    source,
+                }
+                .to_string(),
+            )
+        })?;
+        let scenario = Self::parse_unvalidated(&text, &path.display().to_string())
+            .map_err(|e| BadInput(e.to_string()))?;
+        Ok(Some(scenario.model.name).filter(|name| !name.is_empty()))
     }
 
     /// The TOML text of this scenario (what the launcher writes to the run

@@ -90,6 +90,10 @@ pub struct RunArgs {
     /// Do not print progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// The system to run (a registered model's name; overrides the config
+    /// file's `model`; default: the binary's first).
+    #[arg(long)]
+    pub model: Option<String>,
 }
 
 /// Merges defaults, the config file and the flags, and validates the result.

@@ -1,0 +1,175 @@
+//! The command line of every binary built on this library, and
+//! [`main_with`], its entry point: parse, choose the model, run the role.
+//!
+//! One executable serves every role: the launcher starts itself again as
+//! `plant`, `controller` and `recorder`, so a crate whose `main` is
+//! `minmax_mpc::main_with(registry)` gets all three processes for its own
+//! system. The model is chosen once per process ([`model_name`]) and the
+//! role then runs monomorphised for it ([`crate::system::RegisteredSystem`]).
+
+use crate::system::{ModelChoiceError, Registry, System};
+use crate::{exit, experiments, launcher, replay, sim};
+use clap::{Parser, Subcommand};
+use std::path::Path;
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "minmax-mpc",
+    version,
+    about = "Robust min-max MPC with bang-bang feedbacks (Fontes & Magni, IEEE TAC 2003)",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Role>,
+    /// Flags of the default command, `run`.
+    #[command(flatten)]
+    run: launcher::RunArgs,
+}
+
+/// One role or tool, with its parsed flags.
+#[derive(Debug, Subcommand)]
+pub enum Role {
+    /// The three-process demo: plant, controller and recorder over iceoryx2 (default).
+    Run(launcher::RunArgs),
+    /// Single-process closed loop with no IPC.
+    Sim(sim::SimArgs),
+    /// The plant process (simulator).
+    Plant(plant::cli::PlantArgs),
+    /// The controller process (MPC).
+    Controller(controller::cli::ControllerArgs),
+    /// The recorder process, and tools to inspect and verify recordings.
+    Recorder(recorder::cli::RecorderArgs),
+    /// Regenerate the tables and plots under docs/results/ (issue 7).
+    Experiments(experiments::ExperimentsArgs),
+    /// Republish a recording's states to a controller and compare its commands (docs/replay.md).
+    Replay(replay::ReplayArgs),
+}
+
+impl Role {
+    /// The commands that open iceoryx2 services (and so must never die of
+    /// a signal half-way through creating one). `sim` and `experiments`
+    /// keep the default signal behaviour.
+    fn uses_iceoryx2(&self) -> bool {
+        match self {
+            Role::Run(_) | Role::Plant(_) | Role::Controller(_) | Role::Replay(_) => true,
+            Role::Recorder(args) => {
+                matches!(args.command, recorder::cli::RecorderCommand::Record(_))
+            }
+            Role::Sim(_) | Role::Experiments(_) => false,
+        }
+    }
+}
+
+/// The model a role runs: `--model` where the role has it, else the
+/// scenario file's `model`, else `None` (the registry's default).
+pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
+    let from_file = |path: Option<&Path>| -> anyhow::Result<Option<String>> {
+        match path {
+            Some(path) => Ok(shared::scenario::Scenario::model_name_in(path)?),
+            None => Ok(None),
+        }
+    };
+    match role {
+        Role::Run(args) => match &args.model {
+            Some(name) => Ok(Some(name.clone())),
+            None => from_file(args.config.as_deref()),
+        },
+        Role::Sim(args) => Ok(args.model.clone()),
+        Role::Plant(args) => from_file(args.scenario.as_deref()),
+        Role::Controller(args) => from_file(args.scenario.as_deref()),
+        Role::Recorder(args) => match &args.command {
+            recorder::cli::RecorderCommand::Record(record) => from_file(record.scenario.as_deref()),
+            _ => Ok(None),
+        },
+        Role::Experiments(_) | Role::Replay(_) => Ok(None),
+    }
+}
+
+/// The whole CLI for the systems of `registry`: what `main` of a binary
+/// built on this library calls (`minmax-mpc` itself passes
+/// [`Registry::builtin`]).
+///
+/// Exit codes: 0 success (for `sim`: Θ reached), 1 failure, 2 bad input
+/// (malformed flags or configuration, an unknown model), 3 ran but did not
+/// reach Θ by t-max, 4 the state left X, 5 (`replay`) a command differs
+/// from the recorded one.
+pub fn main_with(registry: Registry) -> ExitCode {
+    let cli = match Cli::try_parse_from(replay::plant_replay_alias(std::env::args_os().collect())) {
+        Ok(cli) => cli,
+        Err(error) => {
+            // clap prints help/version to stdout with exit 0, usage errors with 2.
+            let _ = error.print();
+            return ExitCode::from(if error.use_stderr() {
+                exit::BAD_INPUT
+            } else {
+                0
+            });
+        }
+    };
+    let role = cli.command.unwrap_or(Role::Run(cli.run));
+    if role.uses_iceoryx2() {
+        // Before anything else: a signal from now on is recorded, never a
+        // death half-way through creating a service.
+        shared::contract::ports::catch_termination_signals();
+    } else {
+        // A tool whose reader went away (`sim … | head -1`) ends quietly,
+        // as Unix tools do, instead of panicking on a write to a closed
+        // pipe (Rust ignores SIGPIPE by default).
+        // SAFETY: restores the default disposition of one signal before any
+        // thread exists; no handler is involved.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
+    let outcome = model_name(&role).and_then(|name| {
+        let system = registry
+            .choose(name.as_deref())
+            .map_err(|e: ModelChoiceError| exit::bad_input(e.to_string()))?;
+        system.run(role)
+    });
+    match outcome {
+        Ok(code) => code,
+        Err(error) => match shared::contract::ports::termination_received() {
+            // Stopped by a signal before it could finish (e.g. during
+            // start-up): a signal is a signal, whatever failed on the way.
+            Some(signal) => {
+                eprintln!("interrupted ({signal:?}): {error:#}");
+                ExitCode::from(signal.exit_code())
+            }
+            None => {
+                eprintln!("error: {error:#}");
+                ExitCode::from(exit::code_for(&error))
+            }
+        },
+    }
+}
+
+/// The unicycle through the code that predates the registry.
+pub(crate) fn run_unicycle_legacy(role: Role) -> anyhow::Result<ExitCode> {
+    match role {
+        Role::Run(args) => launcher::run(args),
+        Role::Sim(args) => sim::run(args),
+        Role::Plant(args) => plant::cli::run(args),
+        Role::Controller(args) => controller::cli::run(args),
+        Role::Recorder(args) => recorder::cli::run(args),
+        Role::Experiments(args) => experiments::run(args),
+        Role::Replay(args) => replay::run(args),
+    }
+}
+
+/// A role for any registered [`System`], monomorphised for its dimensions.
+pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    role: Role,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let _ = role;
+    Err(exit::bad_input(format!(
+        "model '{}': this role is not generic over the model yet (issue 14, step 3)",
+        system.name()
+    )))
+}
