@@ -72,6 +72,8 @@
 
 pub mod model;
 pub mod params;
+pub mod system;
 
 pub use model::{DiState, DoubleIntegrator, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 pub use params::{DoubleIntegratorParams, ParamsError};
+pub use system::DoubleIntegratorSystem;

@@ -98,6 +98,22 @@ pub enum ParamsError {
     Toml(String),
 }
 
+impl ParamsError {
+    /// The key at fault and its value, as written in the TOML table
+    /// (`d_max`, `0.9`); the whole table for a parse error.
+    pub fn key_value(&self) -> (&'static str, String) {
+        match self {
+            Self::NotPositive { key, value } | Self::TargetOutsideX { key, value, .. } => {
+                (key, value.to_string())
+            }
+            Self::DisturbanceTooLarge { d_max, .. } => ("d_max", d_max.to_string()),
+            Self::HorizonNotMultiple { value, .. } => ("prediction_horizon", value.to_string()),
+            Self::TerminalWeight(value) => ("terminal_weight", value.to_string()),
+            Self::Toml(text) => ("", text.clone()),
+        }
+    }
+}
+
 impl DoubleIntegratorParams {
     /// Parses a `[model.params]` table (missing keys take their defaults)
     /// and validates it.
