@@ -10,26 +10,43 @@
 use crate::sim::{SimReport, SolveTimes};
 use anyhow::Context;
 use controller::policy::{Policy, PolicyConfig, PolicyKind, SolveSummary};
+use controller::solver::SolverModel;
 use plant::simulator::Simulator;
 use shared::disturbance::DisturbanceSpec;
-use shared::model::BangBangDesign;
-use shared::unicycle::geometry::planar_radius;
-use shared::unicycle::{Unicycle, UnicycleState};
+use shared::model::State;
+use shared::unicycle::{Formulas, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
+
+/// `‖(x_0, x_1)‖` of a state's first two components (`|x_0|` if `N = 1`):
+/// the unicycle's distance from the origin, reported as `max_radius`.
+pub fn planar_radius<const N: usize>(x: &State<N>) -> f64 {
+    match N {
+        0 => 0.0,
+        1 => x[0].abs(),
+        _ => shared::unicycle::geometry::planar_radius(x[0], x[1]),
+    }
+}
 
 /// Tolerance of the Lemma 4.4 check, relative to `V` (as in `sim`).
 const VALUE_INCREASE_TOLERANCE: f64 = 1e-9;
 
 /// One sampling interval `[t_k, t_k + δ)` of a closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TraceStep {
+pub struct TraceStep<
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
     /// `t_k`, seconds.
     pub t_s: f64,
     /// The sampled state `x(t_k)` the policy saw.
-    pub x: [f64; 3],
+    pub x: [f64; N],
     /// The control held over the interval.
-    pub u: [f64; 2],
-    /// The disturbance the plant applied over the interval.
+    pub u: [f64; M],
+    /// The disturbance the plant applied over the interval (its first
+    /// component; all of them in `d_all`).
     pub d: f64,
+    /// Every component of the disturbance.
+    pub d_all: [f64; P],
     /// `∫ L` over the interval.
     pub running_cost: f64,
     /// The solve behind the control (MPC only).
@@ -38,20 +55,24 @@ pub struct TraceStep {
 
 /// A closed-loop run: every interval, the final sample and the summary.
 #[derive(Debug, Clone)]
-pub struct Trace {
+pub struct Trace<
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
     /// The intervals, in order.
-    pub steps: Vec<TraceStep>,
+    pub steps: Vec<TraceStep<N, M, P>>,
     /// The last sample `x(t_K)` (in `Θ` if reached).
-    pub x_final: [f64; 3],
+    pub x_final: [f64; N],
     /// Time of the last sample, seconds.
     pub t_final_s: f64,
     /// The summary, equal to `sim::simulate`'s for the same inputs.
     pub report: SimReport,
 }
 
-impl Trace {
+impl<const N: usize, const M: usize, const P: usize> Trace<N, M, P> {
     /// The sampled states, including the final one.
-    pub fn states(&self) -> impl Iterator<Item = (f64, [f64; 3])> + '_ {
+    pub fn states(&self) -> impl Iterator<Item = (f64, [f64; N])> + '_ {
         self.steps
             .iter()
             .map(|step| (step.t_s, step.x))
@@ -66,20 +87,38 @@ impl Trace {
     }
 }
 
-/// Runs the closed loop of `sim` and keeps the trace.
+/// Runs the closed loop of `sim` for the unicycle and keeps the trace.
 pub fn run_traced(
-    model: Unicycle,
-    x0: UnicycleState,
+    model: shared::unicycle::Unicycle,
+    x0: shared::unicycle::UnicycleState,
     config: PolicyConfig,
     disturbance: DisturbanceSpec,
     t_max_s: f64,
 ) -> anyhow::Result<Trace> {
-    let mut policy = Policy::new(model, config).context("building the policy")?;
-    let mut plant = Simulator::new(model, disturbance, x0);
-    let delta = model.params().delta;
+    let formulas = model.params().formulas;
+    run_traced_for(model, x0, config, disturbance, t_max_s, Some(formulas))
+}
+
+/// Runs the closed loop of `sim` for any design and keeps the trace
+/// (`formulas`: the unicycle's, reported as is).
+pub fn run_traced_for<D, const N: usize, const M: usize, const P: usize>(
+    model: D,
+    x0: State<N>,
+    config: PolicyConfig,
+    disturbance: DisturbanceSpec,
+    t_max_s: f64,
+    formulas: Option<Formulas>,
+) -> anyhow::Result<Trace<N, M, P>>
+where
+    D: SolverModel<N, M, P> + Clone + Send + Sync + 'static,
+{
+    let mut policy =
+        Policy::<D, N, M, P>::new(model.clone(), config).context("building the policy")?;
+    let delta = model.sampling_interval();
+    let mut plant = Simulator::<D, N, M, P>::new(model.clone(), disturbance, x0);
     let max_steps = (t_max_s / delta).ceil() as u64;
     let mut steps = Vec::with_capacity(max_steps.min(4096) as usize);
-    let mut max_radius = planar_radius(x0[0], x0[1]);
+    let mut max_radius = planar_radius(&x0);
     let mut left_x = false;
     let mut reached = false;
     while plant.interval() < max_steps {
@@ -95,14 +134,15 @@ pub fn run_traced(
         let record = plant.advance(&decision.control);
         steps.push(TraceStep {
             t_s,
-            x: [x[0], x[1], x[2]],
-            u: [decision.control[0], decision.control[1]],
-            d: record.disturbance,
+            x: std::array::from_fn(|i| x[i]),
+            u: std::array::from_fn(|j| decision.control[j]),
+            d: record.disturbance[0],
+            d_all: std::array::from_fn(|j| record.disturbance[j]),
             running_cost: record.running_cost,
             solve: decision.solve,
         });
         let x = plant.state();
-        max_radius = max_radius.max(planar_radius(x[0], x[1]));
+        max_radius = max_radius.max(planar_radius(x));
         if !record.stayed_in_state_constraint {
             left_x = true;
             break;
@@ -122,11 +162,11 @@ pub fn run_traced(
         cost,
         max_radius,
         steps: plant.interval(),
-        x_final: [x[0], x[1], x[2]],
+        x_final: x.iter().copied().collect(),
         left_x,
         policy: config.kind,
         nc: is_mpc.then_some(config.control_steps),
-        formulas: model.params().formulas,
+        formulas,
         delta_s: delta,
         disturbance: disturbance.to_string(),
         solve_us: if is_mpc { solve_times(&solves) } else { None },
@@ -142,7 +182,7 @@ pub fn run_traced(
     };
     Ok(Trace {
         steps,
-        x_final: report.x_final,
+        x_final: std::array::from_fn(|i| x[i]),
         t_final_s: plant.time_s(),
         report,
     })
@@ -166,7 +206,10 @@ fn solve_times(solves: &[&SolveSummary]) -> Option<SolveTimes> {
 
 /// Lemma 4.4 violations: `V(t_{i+1}) > V(t_i) − ∫_{t_i}^{t_{i+1}} L` (the rule
 /// of `sim`; every MPC interval has a solve, so solves and intervals pair up).
-fn count_value_increases(solves: &[&SolveSummary], steps: &[TraceStep]) -> u64 {
+fn count_value_increases<const N: usize, const M: usize, const P: usize>(
+    solves: &[&SolveSummary],
+    steps: &[TraceStep<N, M, P>],
+) -> u64 {
     solves
         .windows(2)
         .zip(steps)

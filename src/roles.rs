@@ -167,9 +167,11 @@ pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
-    let _ = role;
-    Err(exit::bad_input(format!(
-        "model '{}': this role is not generic over the model yet (issue 14, step 3)",
-        system.name()
-    )))
+    match role {
+        Role::Sim(args) => sim::run_for(system, args, None),
+        _ => Err(exit::bad_input(format!(
+            "model '{}': this role is not generic over the model yet (issue 14, step 3)",
+            system.name()
+        ))),
+    }
 }

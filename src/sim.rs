@@ -8,10 +8,12 @@
 //! `t-max`. The cost is `∫ L` up to that sample.
 
 use crate::exit::{self, bad_input};
+use crate::system::System;
 use clap::Args;
 use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
 use serde::Serialize;
 use shared::disturbance::DisturbanceSpec;
+use shared::model::{Model, State};
 use shared::unicycle::geometry::planar_radius;
 use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
 use std::process::ExitCode;
@@ -19,13 +21,10 @@ use std::process::ExitCode;
 /// Flags of `sim`.
 #[derive(Debug, Clone, Args)]
 pub struct SimArgs {
-    /// Initial state `x,y,theta` (metres, metres, radians); `‖(x, y)‖ ≤ R`.
-    #[arg(
-        long,
-        default_value = "-0.7071,0.7071,-0.7854",
-        allow_hyphen_values = true
-    )]
-    pub x0: String,
+    /// Initial state, comma-separated (the unicycle: `x,y,theta` in metres,
+    /// metres, radians, `‖(x, y)‖ ≤ R`; default -0.7071,0.7071,-0.7854).
+    #[arg(long, allow_hyphen_values = true)]
+    pub x0: Option<String>,
     /// Feedback policy.
     #[arg(long, value_enum, default_value_t = PolicyKind::Kaux)]
     pub policy: PolicyKind,
@@ -44,9 +43,9 @@ pub struct SimArgs {
     /// Stop after this many seconds if Θ is not reached.
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     pub t_max: f64,
-    /// Which version of the paper's formulas.
-    #[arg(long, default_value = "corrected")]
-    pub formulas: String,
+    /// Which version of the paper's formulas (the unicycle; default corrected).
+    #[arg(long)]
+    pub formulas: Option<String>,
     /// Inter-sampling time δ in seconds (default: from the bound of Section VI-E).
     #[arg(long, allow_hyphen_values = true)]
     pub delta: Option<f64>,
@@ -80,20 +79,22 @@ pub struct SimReport {
     pub t_reach_s: Option<f64>,
     /// `∫ L` until Θ or t-max.
     pub cost: f64,
-    /// Largest `‖(x, y)‖` at any sample.
+    /// Largest `‖(x, y)‖` at any sample (of the state's first two
+    /// components, [`crate::closed_loop::planar_radius`]).
     pub max_radius: f64,
     /// Intervals simulated.
     pub steps: u64,
-    /// Final sampled state `[x, y, theta]`.
-    pub x_final: [f64; 3],
+    /// Final sampled state (the unicycle: `[x, y, theta]`).
+    pub x_final: Vec<f64>,
     /// The state left X during some interval.
     pub left_x: bool,
     /// Policy used.
     pub policy: PolicyKind,
     /// `N_c` (MPC only).
     pub nc: Option<usize>,
-    /// Formulas used.
-    pub formulas: Formulas,
+    /// Formulas used (the unicycle only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub formulas: Option<Formulas>,
     /// δ, seconds.
     pub delta_s: f64,
     /// Disturbance applied.
@@ -181,12 +182,104 @@ pub fn simulate(
         .map(|trace| trace.report)
 }
 
-/// Runs `sim`.
-pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
-    let model = build_model(&args.formulas, args.delta)?;
-    let params = *model.params();
-    let x0 = parse_x0(&args.x0, &params)?;
-    let disturbance = parse_disturbance(&args.disturbance, params.d_max)?;
+/// The unicycle's `sim` start state when `--x0` is not given (on the rim
+/// in quadrant II, heading at the origin).
+pub const UNICYCLE_SIM_X0: &str = "-0.7071,0.7071,-0.7854";
+
+/// Parses `--x0` as `N` comma-separated finite numbers named by
+/// `components` and checks it with `check` (X0); the state is normalised
+/// by the design.
+pub fn parse_state<const N: usize>(
+    text: &str,
+    names: &[&str],
+    check: impl Fn(&State<N>) -> Result<(), String>,
+) -> anyhow::Result<State<N>> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(bad_input(format!(
+            "--x0 '{text}': expected {N} comma-separated numbers {}, got {}",
+            names.join(","),
+            parts.len()
+        )));
+    }
+    let mut values = State::<N>::zeros();
+    for (slot, part) in values.iter_mut().zip(&parts) {
+        let value: f64 = part
+            .parse()
+            .map_err(|_| bad_input(format!("--x0 '{text}': '{part}' is not a number")))?;
+        if !value.is_finite() {
+            return Err(bad_input(format!("--x0 '{text}': '{part}' is not finite")));
+        }
+        *slot = value;
+    }
+    check(&values).map_err(|reason| bad_input(format!("--x0 '{text}': {reason}")))?;
+    Ok(values)
+}
+
+/// The design of `system` from `--formulas` (as `[model.params] formulas`)
+/// and `--delta`.
+pub fn design_from_flags<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    formulas: Option<&str>,
+    delta: Option<f64>,
+) -> anyhow::Result<S::Design>
+where
+    S: System<N, M, P>,
+{
+    let mut table = toml::Table::new();
+    if let Some(formulas) = formulas {
+        table.insert("formulas".into(), toml::Value::String(formulas.into()));
+    }
+    let params: S::Params = table
+        .try_into()
+        .map_err(|e: toml::de::Error| bad_input(format!("--formulas: {}", e.message())))?;
+    system.design(&params, delta).map_err(|e| {
+        if e.key == "delta" {
+            bad_input(format!("--delta: {}", e.reason))
+        } else {
+            bad_input(e.to_string())
+        }
+    })
+}
+
+/// Runs `sim` for the unicycle (its defaults filled in; the report names
+/// the formulas).
+pub fn run(mut args: SimArgs) -> anyhow::Result<ExitCode> {
+    args.x0.get_or_insert_with(|| UNICYCLE_SIM_X0.to_string());
+    let formulas = args
+        .formulas
+        .as_deref()
+        .and_then(|text| text.parse::<Formulas>().ok())
+        .unwrap_or_default();
+    run_for(
+        &crate::system::unicycle::UnicycleSystem,
+        args,
+        Some(formulas),
+    )
+}
+
+/// Runs `sim` for any system (`formulas`: reported as is, the unicycle's).
+pub fn run_for<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: SimArgs,
+    formulas: Option<Formulas>,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let model = design_from_flags(system, args.formulas.as_deref(), args.delta)?;
+    let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
+    let x0 = match &args.x0 {
+        Some(text) => parse_state::<N>(text, &names, |x| system.check_x0(&model, x))?,
+        None => system.default_x0(&model),
+    };
+    let x0 = model.normalize_state(&x0);
+    let d_max = model
+        .disturbance_max()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let disturbance = parse_disturbance(&args.disturbance, d_max)?;
     if !(args.t_max.is_finite() && args.t_max > 0.0) {
         return Err(bad_input(format!(
             "--t-max {}: must be a positive number of seconds",
@@ -213,7 +306,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         adversary: args.adversary,
         threads: args.threads,
     };
-    let report = simulate(model, x0, config, disturbance, args.t_max)?;
+    let report =
+        crate::closed_loop::run_traced_for(model, x0, config, disturbance, args.t_max, formulas)?
+            .report;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -229,7 +324,6 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn print_summary(report: &SimReport) {
-    let [x, y, theta] = report.x_final;
     match report.t_reach_s {
         Some(t) => println!("reached Θ at t = {t:.3} s after {} intervals", report.steps),
         None if report.left_x => println!("LEFT X after {} intervals", report.steps),
@@ -242,13 +336,18 @@ fn print_summary(report: &SimReport) {
             .nc
             .map(|n| format!(" (Nc = {n})"))
             .unwrap_or_default(),
-        report.formulas,
+        report
+            .formulas
+            .map_or_else(|| "-".to_string(), |f| f.to_string()),
         report.delta_s,
         report.disturbance
     );
+    let state: Vec<String> = report.x_final.iter().map(|v| format!("{v:.4}")).collect();
     println!(
-        "cost ∫L = {:.5}, max radius = {:.4}, final state = ({x:.4}, {y:.4}, {theta:.4})",
-        report.cost, report.max_radius
+        "cost ∫L = {:.5}, max radius = {:.4}, final state = ({})",
+        report.cost,
+        report.max_radius,
+        state.join(", ")
     );
     if let Some(times) = &report.solve_us {
         println!(

@@ -57,7 +57,7 @@ fn traced_loop_reports_exactly_what_simulate_reports() {
                 );
                 // The trace is consistent with its own summary.
                 assert_eq!(trace.steps.len() as u64, trace.report.steps);
-                assert_eq!(trace.x_final, trace.report.x_final);
+                assert_eq!(trace.x_final.to_vec(), trace.report.x_final);
                 let cost: f64 = trace.steps.iter().map(|s| s.running_cost).sum();
                 assert!((cost - trace.report.cost).abs() <= 1e-12 * cost.max(1.0));
                 assert_eq!(trace.steps[0].x, [x0[0], x0[1], x0[2]]);

@@ -71,7 +71,7 @@ fn kaux_from_the_documented_state_drives_straight_then_rotates() {
     assert!((t - 0.73).abs() < 0.03, "t_reach = {t}");
     // Straight at speed 2 to r ≤ ε1, then rotation in place: the final
     // position lies on the original ray towards the origin.
-    let [x, y, theta] = report.x_final;
+    let (x, y, theta) = (report.x_final[0], report.x_final[1], report.x_final[2]);
     assert!((x + y).abs() < 1e-3, "({x}, {y}) off the ray");
     assert!(x.hypot(y) <= 0.1 && theta.abs() <= 0.25);
 }

@@ -10,50 +10,61 @@
 
 use crate::runtime::{DriverContext, DriverTiming, IntervalTruth, Measurement, PlantDriver};
 use shared::disturbance::DisturbanceSpec;
-use shared::model::Model;
-use shared::unicycle::{Unicycle, UnicycleControl, UnicycleState};
+use shared::model::{BangBangDesign, Control, Disturbance, State};
+use shared::unicycle::{Unicycle, UnicycleControl, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 
 /// What one interval did.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IntervalRecord {
+pub struct IntervalRecord<const M: usize = CONTROL_DIM, const P: usize = DISTURBANCE_DIM> {
     /// Index `k` of the interval `[t_k, t_k + δ)`.
     pub interval: u64,
     /// The control held over the interval.
-    pub control: UnicycleControl,
+    pub control: Control<M>,
     /// The disturbance applied over the interval.
-    pub disturbance: f64,
+    pub disturbance: Disturbance<P>,
     /// `∫ L` over the interval.
     pub running_cost: f64,
     /// `x(s) ∈ X` for the whole interval.
     pub stayed_in_state_constraint: bool,
 }
 
-/// A simulated unicycle plant.
+/// A simulated plant of any design `D` (default: the unicycle), generic
+/// over the dimensions so its step is monomorphised per model.
+///
+/// The disturbance signal is scalar ([`DisturbanceSpec`]); component `j`
+/// of `d` is that signal with the bound `d_max_j` of component `j`
+/// (`const:D` gives every component `D`; `random:SEED` draws one value per
+/// interval and scales it by each component's bound).
 #[derive(Debug, Clone)]
-pub struct Simulator {
-    model: Unicycle,
+pub struct Simulator<
+    D = Unicycle,
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
+    model: D,
     disturbance: DisturbanceSpec,
-    state: UnicycleState,
+    state: State<N>,
     interval: u64,
 }
 
-impl Simulator {
+impl<D, const N: usize, const M: usize, const P: usize> Simulator<D, N, M, P>
+where
+    D: BangBangDesign<N, M, P>,
+{
     /// A plant at `initial_state` at `t = 0`.
-    pub fn new(
-        model: Unicycle,
-        disturbance: DisturbanceSpec,
-        initial_state: UnicycleState,
-    ) -> Self {
+    pub fn new(model: D, disturbance: DisturbanceSpec, initial_state: State<N>) -> Self {
+        let state = model.normalize_state(&initial_state);
         Self {
             model,
             disturbance,
-            state: model.normalize_state(&initial_state),
+            state,
             interval: 0,
         }
     }
 
     /// The current (sampled) state `x(t_k)`.
-    pub fn state(&self) -> &UnicycleState {
+    pub fn state(&self) -> &State<N> {
         &self.state
     }
 
@@ -64,28 +75,28 @@ impl Simulator {
 
     /// The current time `t_k = k δ`, seconds.
     pub fn time_s(&self) -> f64 {
-        self.interval as f64 * self.model.params().delta
+        self.interval as f64 * self.model.sampling_interval()
     }
 
     /// The model.
-    pub fn model(&self) -> &Unicycle {
+    pub fn model(&self) -> &D {
         &self.model
     }
 
     /// The disturbance the next interval will apply.
-    pub fn next_disturbance(&self) -> f64 {
-        self.disturbance
-            .value(self.interval, self.model.params().d_max)
+    pub fn next_disturbance(&self) -> Disturbance<P> {
+        let bound = self.model.disturbance_max();
+        Disturbance::<P>::from_fn(|j, _| self.disturbance.value(self.interval, bound[j]))
     }
 
     /// Holds `control` over `[t_k, t_k + δ)` and advances to `t_{k+1}`.
-    pub fn advance(&mut self, control: &UnicycleControl) -> IntervalRecord {
+    pub fn advance(&mut self, control: &Control<M>) -> IntervalRecord<M, P> {
         let disturbance = self.next_disturbance();
         let outcome = self.model.step(
             &self.state,
             control,
-            &nalgebra::SVector::from([disturbance]),
-            self.model.params().delta,
+            &disturbance,
+            self.model.sampling_interval(),
         );
         let record = IntervalRecord {
             interval: self.interval,
@@ -119,7 +130,7 @@ impl PlantDriver for Simulator {
         );
         let record = self.advance(control);
         Ok(Some(IntervalTruth {
-            disturbance: record.disturbance,
+            disturbance: record.disturbance[0],
             running_cost: record.running_cost,
             stayed_in_state_constraint: record.stayed_in_state_constraint,
         }))
