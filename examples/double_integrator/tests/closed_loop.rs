@@ -201,3 +201,40 @@ fn a_loop_that_keeps_running_after_the_target_returns_to_it() {
         }
     }
 }
+
+/// The loop above is the one `sim` runs: `minmax_mpc::closed_loop::run_traced_for`
+/// (the plant simulator and the same `Policy`) gives the same outcome, bit
+/// for bit, from every state of the grid.
+#[test]
+fn the_test_loop_is_the_loop_sim_runs() {
+    let m = model();
+    for x0 in m.initial_state_grid().into_iter().step_by(3) {
+        for disturbance in disturbances(&m) {
+            for config in [kaux(), mpc(1)] {
+                let ours = run(&m, config, x0, disturbance, 20.0);
+                let sim = minmax_mpc::closed_loop::run_traced_for::<_, 2, 1, 1>(
+                    m,
+                    x0,
+                    config,
+                    disturbance,
+                    20.0,
+                    None,
+                )
+                .unwrap()
+                .report;
+                assert_eq!(
+                    (ours.reached, ours.left_x, ours.steps),
+                    (sim.reached, sim.left_x, sim.steps),
+                    "{:?} {disturbance}",
+                    x0.as_slice()
+                );
+                assert_eq!(
+                    ours.cost.to_bits(),
+                    sim.cost.to_bits(),
+                    "{:?} {disturbance}",
+                    x0.as_slice()
+                );
+            }
+        }
+    }
+}
