@@ -45,14 +45,27 @@ pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
     }
 }
 
-/// Runs the `controller` process.
+/// Runs the `controller` process for the unicycle.
 pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
-    let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
+    run_with(args, scenario, model)
+}
+
+/// Runs the `controller` process for any design, given the process's
+/// scenario (read from `--scenario`) and the design it names.
+pub fn run_with<D, const N: usize, const M: usize, const P: usize>(
+    args: ControllerArgs,
+    mut scenario: Scenario,
+    model: D,
+) -> anyhow::Result<ExitCode>
+where
+    D: crate::solver::SolverModel<N, M, P> + Clone + Send + Sync + 'static,
+{
     if let Some(threads) = args.threads {
         scenario.threads = threads;
     }
-    let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
-    let policy = Policy::new(model, policy_config(&scenario))
+    let policy = Policy::<D, N, M, P>::new(model.clone(), policy_config(&scenario))
         .map_err(|e| BadInput(format!("policy: {e}")))?;
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
     let node = create_run_node(&scenario.run_id, "controller")?;

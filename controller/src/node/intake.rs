@@ -28,10 +28,10 @@
 //!   mode, `IN_TARGET` only inside Θ. The first contradiction refuses the
 //!   run: that sample and every later one is answered with a `STOP`.
 
-use super::screen::{screen, Rejection, SequenceTracker};
+use super::screen::{screen, state_of, Rejection, SequenceTracker};
 use shared::contract::{state_flags, EventCode, ScenarioAnnouncement, StateSample};
 use shared::model::BangBangDesign;
-use shared::unicycle::Unicycle;
+use shared::unicycle::{Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 
 /// The publisher a sample came from (iceoryx2's unique publisher id).
 pub type Origin = u128;
@@ -58,8 +58,13 @@ pub enum Action {
 
 /// The intake state of one controller.
 #[derive(Debug, Clone)]
-pub struct Intake {
-    model: Unicycle,
+pub struct Intake<
+    D = Unicycle,
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
+    model: D,
     tracker: SequenceTracker,
     origin: Option<Origin>,
     /// The newest accepted sample, its publisher, and whether another
@@ -69,9 +74,17 @@ pub struct Intake {
     refused: Option<EventCode>,
 }
 
-impl Intake {
+impl<D, const N: usize, const M: usize, const P: usize> Intake<D, N, M, P>
+where
+    D: BangBangDesign<N, M, P>,
+{
+    /// The model samples are checked against.
+    pub fn model(&self) -> &D {
+        &self.model
+    }
+
     /// A fresh intake for `model`.
-    pub fn new(model: Unicycle) -> Self {
+    pub fn new(model: D) -> Self {
         Self {
             model,
             tracker: SequenceTracker::default(),
@@ -207,7 +220,7 @@ impl Intake {
             });
         }
         if sample.has(state_flags::IN_TARGET) {
-            let x = Unicycle::state(sample.state[0], sample.state[1], sample.state[2]);
+            let x = state_of(&self.model, sample);
             if !self.model.in_target(&x) {
                 return Err(Rejection::TargetClaim);
             }

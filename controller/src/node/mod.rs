@@ -21,6 +21,7 @@ pub use intake::{Action, Intake, Origin};
 pub use screen::{screen, Rejection, SequenceTracker};
 
 use crate::policy::{Policy, PolicyError};
+use crate::solver::SolverModel;
 use shared::contract::handshake::STALL_INTERVALS;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
@@ -29,7 +30,7 @@ use shared::contract::{
     ScenarioAnnouncement, ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS,
     HANDSHAKE_QOS, STATE_QOS,
 };
-use shared::unicycle::Unicycle;
+use shared::unicycle::{Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 use std::time::{Duration, Instant};
 
 /// How long the controller sleeps between termination checks when no
@@ -86,11 +87,17 @@ pub struct ControllerCounters {
 }
 
 /// The controller: policy, ports and sample intake.
-pub struct Controller<'a> {
+pub struct Controller<
+    'a,
+    D = Unicycle,
+    const N: usize = STATE_DIM,
+    const M: usize = CONTROL_DIM,
+    const P: usize = DISTURBANCE_DIM,
+> {
     node: &'a IpcNode,
     ports: ControllerPorts,
-    policy: Policy<Unicycle>,
-    intake: Intake,
+    policy: Policy<D, N, M, P>,
+    intake: Intake<D, N, M, P>,
     announcement: ScenarioAnnouncement,
     counters: ControllerCounters,
     commands_sent: u64,
@@ -138,15 +145,18 @@ fn check_peers(
     }
 }
 
-impl<'a> Controller<'a> {
+impl<'a, D, const N: usize, const M: usize, const P: usize> Controller<'a, D, N, M, P>
+where
+    D: SolverModel<N, M, P> + Clone + Send + Sync + 'static,
+{
     /// A controller over open ports, planning with the scenario
     /// `announcement` describes (it is published at [`Controller::run`]
     /// and every sample is checked against it).
     pub fn new(
         node: &'a IpcNode,
         ports: ControllerPorts,
-        policy: Policy<Unicycle>,
-        model: Unicycle,
+        policy: Policy<D, N, M, P>,
+        model: D,
         liveness: Liveness,
         announcement: ScenarioAnnouncement,
     ) -> Self {
@@ -414,7 +424,7 @@ impl<'a> Controller<'a> {
     }
 
     fn decide(&mut self, sample: &StateSample, received: Instant) -> Result<(), PortIoError> {
-        let x = Unicycle::state(sample.state[0], sample.state[1], sample.state[2]);
+        let x = screen::state_of(self.intake.model(), sample);
         match self.policy.decide(&x) {
             Ok(decision) => {
                 let command = Command::apply(sample.sequence, decision.control.as_slice())

@@ -32,14 +32,18 @@
 //!   `FINAL` without `IN_TARGET`/`LEFT_X` is read as the time limit.
 
 use shared::contract::{state_flags, EventCode, StateSample};
-use shared::model::Model;
-use shared::unicycle::{Unicycle, STATE_DIM};
+use shared::model::{BangBangDesign, State};
 
 /// Why a sample was not decided.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Rejection {
     /// `state_dim` is not the model's.
-    WrongDimension(u32),
+    WrongDimension {
+        /// The sample's `state_dim`.
+        given: u32,
+        /// The model's `n`.
+        expected: usize,
+    },
     /// The sequence number equals the last accepted one.
     Repeated(u64),
     /// The sequence number is lower than the last accepted one.
@@ -93,7 +97,7 @@ impl Rejection {
     /// The event code of this rejection.
     pub fn code(&self) -> EventCode {
         match self {
-            Self::WrongDimension(_) => EventCode::SampleWrongDimension,
+            Self::WrongDimension { .. } => EventCode::SampleWrongDimension,
             Self::Repeated(_) => EventCode::SampleRepeated,
             Self::OutOfOrder { .. } | Self::ReservedSequence => EventCode::SampleOutOfOrder,
             Self::TimeNotFinite(_) | Self::NotFinite { .. } => EventCode::SampleNotFinite,
@@ -122,8 +126,8 @@ impl std::fmt::Display for Rejection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let name = self.code().name();
         match self {
-            Self::WrongDimension(dim) => {
-                write!(f, "{name}: state_dim = {dim}, expected {STATE_DIM}")
+            Self::WrongDimension { given, expected } => {
+                write!(f, "{name}: state_dim = {given}, expected {expected}")
             }
             Self::Repeated(seq) => write!(f, "{name}: sequence {seq} already seen"),
             Self::OutOfOrder { sequence, last } => {
@@ -187,13 +191,19 @@ impl SequenceTracker {
 }
 
 /// Checks a sample; `Ok` means the policy may decide on it.
-pub fn screen(
+pub fn screen<D, const N: usize, const M: usize, const P: usize>(
     sample: &StateSample,
     tracker: &mut SequenceTracker,
-    model: &Unicycle,
-) -> Result<(), Rejection> {
-    if sample.state_dim as usize != STATE_DIM {
-        return Err(Rejection::WrongDimension(sample.state_dim));
+    model: &D,
+) -> Result<(), Rejection>
+where
+    D: BangBangDesign<N, M, P>,
+{
+    if sample.state_dim as usize != N {
+        return Err(Rejection::WrongDimension {
+            given: sample.state_dim,
+            expected: N,
+        });
     }
     if sample.sequence == u64::MAX {
         return Err(Rejection::ReservedSequence);
@@ -222,11 +232,23 @@ pub fn screen(
     if sample.has(state_flags::FINAL) {
         return Err(Rejection::Final(sample.flags));
     }
-    let x = Unicycle::state(sample.state[0], sample.state[1], sample.state[2]);
+    let x = state_of(model, sample);
     if !model.satisfies_state_constraint(&x) {
         return Err(Rejection::OutsideX);
     }
     Ok(())
+}
+
+/// The sample's state as the model's `x` (normalised, e.g. θ wrapped);
+/// the caller has checked `state_dim == N`.
+pub fn state_of<D, const N: usize, const M: usize, const P: usize>(
+    model: &D,
+    sample: &StateSample,
+) -> State<N>
+where
+    D: BangBangDesign<N, M, P>,
+{
+    model.normalize_state(&State::<N>::from_fn(|i, _| sample.state[i]))
 }
 
 #[cfg(test)]
@@ -373,7 +395,10 @@ mod tests {
     #[test]
     fn every_rejection_text_names_its_code() {
         for r in [
-            Rejection::WrongDimension(7),
+            Rejection::WrongDimension {
+                given: 7,
+                expected: 3,
+            },
             Rejection::ReservedSequence,
             Rejection::TimeNotFinite(f64::NAN),
             Rejection::OutOfOrder {
