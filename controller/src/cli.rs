@@ -63,7 +63,7 @@ pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
         ports,
         policy,
         model,
-        Liveness::new(&node, &scenario.run_id),
+        Liveness::new(&node, &scenario.run_id).in_background(),
         ScenarioAnnouncement::from_scenario(&scenario),
     );
     controller.run()?;

@@ -111,13 +111,21 @@ pub struct Controller<'a> {
 
 /// Checks the run's peers: reports each change as an event, notes a new
 /// plant node (`new_plant`) and a gone launcher.
+/// `list_now`: list the nodes on this thread now (a restart must be
+/// confirmed at once); else take the background lister's latest listing.
 fn check_peers(
     liveness: &mut Liveness,
     events: &Sender<Event>,
     new_plant: &mut bool,
     launcher_gone: &mut bool,
+    list_now: bool,
 ) {
-    match liveness.check() {
+    let checked = if list_now {
+        liveness.check()
+    } else {
+        liveness.check_if_due(Instant::now())
+    };
+    match checked {
         Ok(changes) => {
             for change in changes {
                 *new_plant |= !change.is_gone() && change.role() == "plant";
@@ -194,6 +202,7 @@ impl<'a> Controller<'a> {
                     &self.ports.events,
                     &mut self.new_plant,
                     &mut self.launcher_gone,
+                    false,
                 );
                 // A plant or recorder that opened the scenario later gets
                 // the history.
@@ -296,7 +305,7 @@ impl<'a> Controller<'a> {
                 let (liveness, events) = (&mut self.liveness, &self.ports.events);
                 let (new_plant, launcher_gone) = (&mut self.new_plant, &mut self.launcher_gone);
                 let mut appeared = || {
-                    check_peers(liveness, events, new_plant, launcher_gone);
+                    check_peers(liveness, events, new_plant, launcher_gone, true);
                     std::mem::take(new_plant)
                 };
                 self.intake

@@ -139,10 +139,11 @@ impl ContractIo for IpcIo<'_> {
 
     fn check_peers(&mut self, time_s: f64, sequence: u64) -> PeerReport {
         let mut report = PeerReport::default();
-        if !self.liveness.due(std::time::Instant::now()) {
+        let now = std::time::Instant::now();
+        if !self.liveness.due(now) {
             return report;
         }
-        match self.liveness.check() {
+        match self.liveness.check_if_due(now) {
             Ok(changes) => {
                 for change in changes {
                     report.controller_appeared |=

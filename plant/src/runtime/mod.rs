@@ -605,7 +605,11 @@ pub fn run_plant<D: PlantDriver>(
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| RunError::Driver(Box::new(e)))?;
     let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names)?;
-    let io = IpcIo::new(&node, ports, Liveness::new(&node, &scenario.run_id));
+    let io = IpcIo::new(
+        &node,
+        ports,
+        Liveness::new(&node, &scenario.run_id).in_background(),
+    );
     let settings = PlantSettings {
         raw_latencies: options.raw_latencies,
         ignore_target: options.ignore_target,

@@ -25,8 +25,11 @@
 use super::event::{Event, EventCode, EventLevel, EventSource};
 use super::names::SERVICE_ROOT;
 use super::ports::IpcNode;
+use iceoryx2::config::Config;
 use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -137,6 +140,81 @@ struct Known {
     seen: bool,
 }
 
+/// One listing of the run's nodes (this process's own node left out).
+#[derive(Debug)]
+struct Snapshot {
+    /// When the listing started: a snapshot older than the last applied
+    /// one is stale and skipped.
+    taken: Instant,
+    /// Living peers: node id, role, pid.
+    alive: Vec<(u128, String, u32)>,
+    /// Dead peers: node id, role, pid, whether this listing removed their
+    /// stale resources.
+    dead: Vec<(u128, String, u32, bool)>,
+}
+
+/// Lists the nodes of run `run_id` other than `own_id`, removing dead
+/// peers' stale resources on the way.
+fn list_run_nodes(config: &Config, run_id: &str, own_id: u128) -> Result<Snapshot, LivenessError> {
+    let taken = Instant::now();
+    let mut alive = Vec::new();
+    let mut dead_views = Vec::new();
+    Node::<ipc::Service>::list(config, |state| {
+        let (view_id, details, is_dead) = match &state {
+            NodeState::Alive(view) => (view.id().value(), view.details().clone(), false),
+            NodeState::Dead(view) => (view.id().value(), view.details().clone(), true),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
+                return CallbackProgression::Continue
+            }
+        };
+        let Some(details) = details else {
+            return CallbackProgression::Continue;
+        };
+        let Some(role) = role_of(details.name().as_str(), run_id) else {
+            return CallbackProgression::Continue;
+        };
+        if view_id == own_id {
+            return CallbackProgression::Continue;
+        }
+        let pid = details.process_id().value() as u32;
+        if is_dead {
+            if let NodeState::Dead(view) = state {
+                dead_views.push((view, role.to_string(), pid));
+            }
+        } else {
+            alive.push((view_id, role.to_string(), pid));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| LivenessError {
+        reason: format!("{e:?}"),
+    })?;
+    let dead = dead_views
+        .into_iter()
+        .map(|(view, role, pid)| {
+            let id = view.id().value();
+            (id, role, pid, view.try_remove_stale_resources().is_ok())
+        })
+        .collect();
+    Ok(Snapshot { taken, alive, dead })
+}
+
+/// The lister thread of [`Liveness::in_background`]: its snapshots, and a
+/// flag it raises when one is waiting (so [`Liveness::due`] stays a load).
+struct Background {
+    snapshots: mpsc::Receiver<Result<Snapshot, LivenessError>>,
+    fresh: Arc<AtomicBool>,
+    thread: std::thread::Thread,
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        // The thread ends at its next send (the receiver is gone); wake it
+        // now rather than at the end of its interval.
+        self.thread.unpark();
+    }
+}
+
 /// Watches the nodes of one run.
 pub struct Liveness {
     run_id: String,
@@ -146,6 +224,9 @@ pub struct Liveness {
     next_check: Instant,
     changes: Vec<PeerChange>,
     first: bool,
+    /// When the snapshot applied last was taken.
+    applied: Option<Instant>,
+    background: Option<Background>,
 }
 
 impl Liveness {
@@ -161,26 +242,88 @@ impl Liveness {
             next_check: Instant::now(),
             changes: Vec::new(),
             first: true,
+            applied: None,
+            background: None,
         }
     }
 
-    /// When the next check is due.
+    /// Moves the periodic listing to a thread of its own (issue 16: listing
+    /// the nodes takes milliseconds when the machine holds many nodes, and
+    /// on a control loop's thread it delayed samples by as much). The
+    /// thread lists every [`CHECK_INTERVAL`] and removes dead peers'
+    /// resources; [`Liveness::check_if_due`] then only compares its latest
+    /// listing with what is known, without a system call. The first check
+    /// The thread's first listing is immediate (it reports dead nodes left
+    /// by an earlier run, as a synchronous first check does).
+    /// [`Liveness::check`] still lists at once, for a caller that must know
+    /// now.
+    pub fn in_background(mut self) -> Self {
+        if self.background.is_some() {
+            return self;
+        }
+        let (sender, snapshots) = mpsc::channel();
+        let fresh = Arc::new(AtomicBool::new(false));
+        let thread_fresh = Arc::clone(&fresh);
+        let (config, run_id, own_id) = (self.config.clone(), self.run_id.clone(), self.own_id);
+        let spawned = std::thread::Builder::new()
+            .name("liveness".into())
+            .spawn(move || loop {
+                let snapshot = list_run_nodes(&config, &run_id, own_id);
+                if sender.send(snapshot).is_err() {
+                    return;
+                }
+                thread_fresh.store(true, Ordering::Release);
+                std::thread::park_timeout(CHECK_INTERVAL);
+            });
+        // Without a thread (the OS refused one), checks stay synchronous.
+        if let Ok(handle) = spawned {
+            self.background = Some(Background {
+                snapshots,
+                fresh,
+                thread: handle.thread().clone(),
+            });
+        }
+        self
+    }
+
+    /// When the next check is due (synchronous mode; in the background
+    /// mode a listing may arrive at any time, and this is a bound on it).
     pub fn next_check(&self) -> Instant {
         self.next_check
     }
 
-    /// A check is due at `now`.
+    /// A check is due at `now` (in the background mode: a listing is
+    /// waiting to be compared).
     pub fn due(&self, now: Instant) -> bool {
-        now >= self.next_check
+        match &self.background {
+            Some(background) => background.fresh.load(Ordering::Acquire),
+            None => now >= self.next_check,
+        }
     }
 
-    /// Checks if due; returns the changes (empty if not due).
+    /// Checks if due; returns the changes (empty if not due). In the
+    /// background mode this never lists the nodes itself.
     pub fn check_if_due(&mut self, now: Instant) -> Result<&[PeerChange], LivenessError> {
         if !self.due(now) {
             self.changes.clear();
             return Ok(&self.changes);
         }
-        self.check()
+        if self.background.is_none() {
+            return self.check();
+        }
+        self.changes.clear();
+        let mut pending = Vec::new();
+        if let Some(background) = &self.background {
+            background.fresh.store(false, Ordering::Release);
+            while let Ok(snapshot) = background.snapshots.try_recv() {
+                pending.push(snapshot);
+            }
+        }
+        self.next_check = Instant::now() + CHECK_INTERVAL;
+        for snapshot in pending {
+            self.apply(snapshot?);
+        }
+        Ok(&self.changes)
     }
 
     /// Lists the nodes now; removes dead peers' resources; returns what
@@ -188,64 +331,43 @@ impl Liveness {
     pub fn check(&mut self) -> Result<&[PeerChange], LivenessError> {
         self.next_check = Instant::now() + CHECK_INTERVAL;
         self.changes.clear();
+        let snapshot = list_run_nodes(&self.config, &self.run_id, self.own_id)?;
+        self.apply(snapshot);
+        Ok(&self.changes)
+    }
+
+    /// Compares `snapshot` with what is known; appends the changes.
+    fn apply(&mut self, snapshot: Snapshot) {
+        if self.applied.is_some_and(|applied| snapshot.taken < applied) {
+            return;
+        }
+        self.applied = Some(snapshot.taken);
         for known in &mut self.known {
             known.seen = false;
         }
-        let mut dead = Vec::new();
-        let (run_id, own_id) = (self.run_id.as_str(), self.own_id);
-        let known = &mut self.known;
-        let changes = &mut self.changes;
         let report_new = !self.first;
-        Node::<ipc::Service>::list(&self.config, |state| {
-            let (view_id, details, is_dead) = match &state {
-                NodeState::Alive(view) => (view.id().value(), view.details().clone(), false),
-                NodeState::Dead(view) => (view.id().value(), view.details().clone(), true),
-                NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
-                    return CallbackProgression::Continue
-                }
-            };
-            let Some(details) = details else {
-                return CallbackProgression::Continue;
-            };
-            let Some(role) = role_of(details.name().as_str(), run_id) else {
-                return CallbackProgression::Continue;
-            };
-            if view_id == own_id {
-                return CallbackProgression::Continue;
-            }
-            let pid = details.process_id().value() as u32;
-            if is_dead {
-                if let NodeState::Dead(view) = state {
-                    dead.push((view, role.to_string(), pid));
-                }
-                return CallbackProgression::Continue;
-            }
-            match known.iter_mut().find(|k| k.id == view_id) {
+        for (id, role, pid) in snapshot.alive {
+            match self.known.iter_mut().find(|k| k.id == id) {
                 Some(entry) => entry.seen = true,
                 None => {
-                    known.push(Known {
-                        id: view_id,
-                        role: role.to_string(),
-                        pid,
-                        seen: true,
-                    });
                     if report_new {
-                        changes.push(PeerChange::Appeared {
-                            role: role.to_string(),
+                        self.changes.push(PeerChange::Appeared {
+                            role: role.clone(),
                             pid,
                         });
                     }
+                    self.known.push(Known {
+                        id,
+                        role,
+                        pid,
+                        seen: true,
+                    });
                 }
             }
-            CallbackProgression::Continue
-        })
-        .map_err(|e| LivenessError {
-            reason: format!("{e:?}"),
-        })?;
+        }
         self.first = false;
-        let dead_ids: Vec<u128> = dead.iter().map(|(v, _, _)| v.id().value()).collect();
-        for (view, role, pid) in dead {
-            let cleaned = view.try_remove_stale_resources().is_ok();
+        let dead_ids: Vec<u128> = snapshot.dead.iter().map(|(id, ..)| *id).collect();
+        for (_, role, pid, cleaned) in snapshot.dead {
             self.changes.push(PeerChange::Died { role, pid, cleaned });
         }
         self.known.retain(|k| {
@@ -257,7 +379,6 @@ impl Liveness {
             }
             false
         });
-        Ok(&self.changes)
     }
 }
 
@@ -305,6 +426,49 @@ mod tests {
         assert!(changes[0].is_gone() && changes[0].role() == "plant");
         assert!(watcher.check().unwrap().is_empty());
         drop(other_run);
+    }
+
+    /// Polls `check_if_due` until it reports something (at most 5 s).
+    fn next_changes(watcher: &mut Liveness) -> Vec<PeerChange> {
+        let until = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < until {
+            let changes = watcher.check_if_due(Instant::now()).unwrap().to_vec();
+            if !changes.is_empty() {
+                return changes;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Vec::new()
+    }
+
+    #[test]
+    fn the_background_lister_sees_peers_appear_and_leave() {
+        let run = format!("liveness-bg-{}", std::process::id());
+        let me = create_run_node(&run, "controller").unwrap();
+        let mut watcher = Liveness::new(&me, &run).in_background();
+        // The first listing reports nothing alive that was already there.
+        let early = create_run_node(&run, "recorder").unwrap();
+        std::thread::sleep(CHECK_INTERVAL * 2);
+        let _ = watcher.check_if_due(Instant::now()).unwrap();
+        let plant = create_run_node(&run, "plant").unwrap();
+        assert_eq!(
+            next_changes(&mut watcher),
+            vec![PeerChange::Appeared {
+                role: "plant".into(),
+                pid: std::process::id()
+            }]
+        );
+        drop(plant);
+        let changes = next_changes(&mut watcher);
+        assert_eq!(changes.len(), 1, "{changes:?}");
+        assert!(changes[0].is_gone() && changes[0].role() == "plant");
+        // A synchronous check in between does not let an older background
+        // listing undo what it saw.
+        let again = create_run_node(&run, "plant").unwrap();
+        assert_eq!(watcher.check().unwrap().len(), 1);
+        std::thread::sleep(CHECK_INTERVAL * 2);
+        assert!(watcher.check_if_due(Instant::now()).unwrap().is_empty());
+        drop((again, early));
     }
 
     #[test]
