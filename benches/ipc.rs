@@ -1,7 +1,18 @@
 //! IPC benchmark of the three-process system (prints numbers, asserts none).
 //!
 //! `cargo bench --bench ipc` (add `-- --samples N` to change the realtime
-//! sample count, default 10 000). It measures, on this machine, in one run:
+//! sample count, default 10 000; the issue-16 target run is
+//! `cargo bench --bench ipc -- --samples 100000`). Options:
+//!
+//! * `--compare LABEL=BINARY` (repeatable): also run the realtime part with
+//!   another build of `minmax-mpc` (say, the commit before a change), back
+//!   to back with this one in the same run, so a before/after ratio is not
+//!   skewed by the machine's load changing between runs;
+//! * `--recorder`: also run the realtime part with a recorder attached (the
+//!   RTT with and without a third reader);
+//! * `--skip-lockstep`: leave out part 3.
+//!
+//! It measures, on this machine, in one run:
 //!
 //! 1. **Baseline**: a minimal iceoryx2 ping-pong between this process and a
 //!    copy of itself — a 96-byte sample out, a 72-byte answer back, both
@@ -37,29 +48,39 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(10_000);
+    let compare: Vec<(String, String)> = args
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| *a == "--compare")
+        .filter_map(|(i, _)| args.get(i + 1))
+        .filter_map(|v| v.split_once('='))
+        .map(|(label, bin)| (label.to_string(), bin.to_string()))
+        .collect();
+    let with_recorder = args.iter().any(|a| a == "--recorder");
     let dir = std::env::temp_dir().join(format!("mmpc-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
 
     println!("IPC bench: {samples} samples at δ = {} ms", DELTA_S * 1e3);
+    print_load("start");
     let baseline = ping_pong(samples);
     println!(
         "baseline ping-pong (event-driven, paced):   RTT µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % ping {:.1} pong {:.1}",
         baseline.p50, baseline.p99, baseline.max, baseline.cpu_a, baseline.cpu_b
     );
-    let ours = realtime(&dir, samples);
-    println!(
-        "plant⇄controller realtime (IPC only):       lat µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % plant {:.1} controller {:.1}",
-        ours.p50, ours.p99, ours.max, ours.cpu_a, ours.cpu_b
-    );
-    println!(
-        "  round trip incl. compute µs: p50 {:.1} p99 {:.1}; deadline overruns {} of {} (>0.1 δ late), max lateness {:.0} µs",
-        ours.rtt_p50, ours.rtt_p99, ours.overruns, ours.samples, ours.max_lateness_us
-    );
-    println!(
-        "overhead ratio to baseline: p50 {:.2}×, p99 {:.2}× (target p99 ≤ 2×)",
-        ours.p50 / baseline.p50,
-        ours.p99 / baseline.p99
-    );
+    let mut runs = vec![("this build".to_string(), BIN.to_string(), false)];
+    if with_recorder {
+        runs.push(("this build + recorder".to_string(), BIN.to_string(), true));
+    }
+    runs.extend(compare.into_iter().map(|(l, b)| (l, b, false)));
+    for (label, bin, recorder) in &runs {
+        let ours = realtime(&dir, samples, bin, *recorder);
+        print_realtime(label, &ours, &baseline);
+    }
+    print_load("end of realtime");
+    if args.iter().any(|a| a == "--skip-lockstep") {
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     for nc in [1usize, 2] {
         match lockstep(&dir, nc) {
             Some((policy, per_s, factor)) => println!(
@@ -69,6 +90,27 @@ fn main() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn print_load(when: &str) {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load average ({when}): {}", load.trim());
+}
+
+fn print_realtime(label: &str, ours: &Numbers, baseline: &Numbers) {
+    println!(
+        "plant⇄controller realtime (IPC only) [{label}]: lat µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % plant {:.1} controller {:.1}",
+        ours.p50, ours.p99, ours.max, ours.cpu_a, ours.cpu_b
+    );
+    println!(
+        "  round trip incl. compute µs: p50 {:.1} p99 {:.1}; deadline overruns {} of {} (>0.1 δ late), max lateness {:.0} µs",
+        ours.rtt_p50, ours.rtt_p99, ours.overruns, ours.samples, ours.max_lateness_us
+    );
+    println!(
+        "  overhead ratio to baseline: p50 {:.2}×, p99 {:.2}× (target p99 ≤ 2×)",
+        ours.p50 / baseline.p50,
+        ours.p99 / baseline.p99
+    );
 }
 
 struct Numbers {
@@ -183,7 +225,7 @@ fn wait_until(node: &IpcNode, receiver: &Receiver<Command>, due: Instant) {
         }
         let remaining = due - now;
         if remaining > Duration::from_millis(1) {
-            let _ = receiver.wait_epoll(remaining - Duration::from_millis(1));
+            let _ = receiver.wait_precise(remaining - Duration::from_millis(1));
             while receiver.receive().ok().flatten().is_some() {}
         } else {
             sleep(node, remaining);
@@ -198,7 +240,11 @@ fn write_scenario(dir: &Path, name: &str, body: &str) -> PathBuf {
 }
 
 fn spawn(args: &[&str]) -> Child {
-    Process::new(BIN)
+    spawn_bin(BIN, args)
+}
+
+fn spawn_bin(bin: &str, args: &[&str]) -> Child {
+    Process::new(bin)
         .args(args)
         .env("IOX2_LOG_LEVEL", "Error")
         .stdout(Stdio::null())
@@ -206,8 +252,10 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
-fn realtime(dir: &Path, samples: u64) -> Numbers {
-    let run_id = format!("bench-rt-{}", std::process::id());
+fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers {
+    static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let run_id = format!("bench-rt-{}-{n}", std::process::id());
     let t_max = samples as f64 * DELTA_S;
     let scenario = write_scenario(
         dir,
@@ -216,24 +264,49 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
     );
     let stats_path = dir.join("rt-stats.json");
     let scenario_arg = scenario.to_str().unwrap();
-    let mut controller = spawn(&[
-        "controller",
-        "--run-id",
-        &run_id,
-        "--scenario",
-        scenario_arg,
-    ]);
-    let mut plant = spawn(&[
-        "plant",
-        "--run-id",
-        &run_id,
-        "--scenario",
-        scenario_arg,
-        "--ignore-target",
-        "--stats-raw",
-        "--stats",
-        stats_path.to_str().unwrap(),
-    ]);
+    let mcap = dir.join(format!("{run_id}.mcap"));
+    let mut recorder = with_recorder.then(|| {
+        spawn_bin(
+            bin,
+            &[
+                "recorder",
+                "record",
+                "--run-id",
+                &run_id,
+                "--output",
+                mcap.to_str().unwrap(),
+                "--scenario",
+                scenario_arg,
+            ],
+        )
+    });
+    if recorder.is_some() {
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let mut controller = spawn_bin(
+        bin,
+        &[
+            "controller",
+            "--run-id",
+            &run_id,
+            "--scenario",
+            scenario_arg,
+        ],
+    );
+    let mut plant = spawn_bin(
+        bin,
+        &[
+            "plant",
+            "--run-id",
+            &run_id,
+            "--scenario",
+            scenario_arg,
+            "--ignore-target",
+            "--stats-raw",
+            "--stats",
+            stats_path.to_str().unwrap(),
+        ],
+    );
     let started = Instant::now();
     let controller_pid = controller.id().to_string();
     // Sample the controller's CPU just before the plant ends the run.
@@ -244,6 +317,9 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
     }
     let wall = started.elapsed().as_secs_f64();
     terminate(&mut controller);
+    if let Some(recorder) = recorder.as_mut() {
+        terminate(recorder);
+    }
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
     let mut raw: Vec<f64> = stats["ipc_latency_raw_us"]

@@ -118,7 +118,7 @@ impl ContractIo for IpcIo<'_> {
     }
 
     fn wait_for_command(&mut self, timeout: Duration) -> Result<(), PortIoError> {
-        self.ports.command.wait_epoll(timeout)
+        self.ports.command.wait_precise(timeout)
     }
 
     fn wait_for_command_coarse(&mut self, timeout: Duration) -> Result<(), PortIoError> {

@@ -20,7 +20,6 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
-use iceoryx2::waitset::WaitSetRunResult;
 use std::fmt::Debug;
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::Duration;
@@ -538,39 +537,54 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         })
     }
 
-    /// Like [`Receiver::wait`], but with a millisecond-accurate timeout:
-    /// the socket timeout of `wait` is rounded to kernel ticks (it can wake
-    /// several milliseconds late), while this waits in an epoll-based
-    /// WaitSet whose timeout is rounded *up* to the next millisecond. Use it
-    /// for deadlines and keep a 1 ms margin (see the plant's realtime loop).
-    pub fn wait_epoll(&self, timeout: Duration) -> Result<(), PortIoError> {
+    /// Like [`Receiver::wait`], but with a precise timeout: the socket
+    /// timeout of `wait` is rounded to kernel ticks (it can wake several
+    /// milliseconds late), while this sleeps in `ppoll(2)` on the
+    /// listener's socket with a nanosecond timeout (kernel timer slack
+    /// aside). Returns [`PortIoError::Terminated`] when a termination signal
+    /// ended the wait (the signal is consumed, see [`termination_signal`]).
+    ///
+    /// Issue 16: this used to build an iceoryx2 WaitSet (an epoll instance,
+    /// attach, wait, detach, close) on every call, i.e. on every sample;
+    /// one `ppoll` on the socket is the same wait with one system call.
+    pub fn wait_precise(&self, timeout: Duration) -> Result<(), PortIoError> {
+        use iceoryx2_bb_posix::file_descriptor::FileDescriptorBased;
+        if timeout < MIN_WAIT {
+            return self.wait(timeout);
+        }
         let wait_error = |e: &dyn Debug| PortIoError::Wait {
             name: self.name.clone(),
             reason: reason(e),
         };
-        if timeout < MIN_WAIT {
-            return self.wait(timeout);
+        // SAFETY: the handle is only polled, never closed or stored; the
+        // listener owning it outlives the call.
+        let fd = unsafe { self.listener.file_descriptor().native_handle() };
+        let mut poll = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let timeout = libc::timespec {
+            tv_sec: timeout.as_secs().min(i32::MAX as u64) as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: `poll` is one valid pollfd and `timeout` a valid timespec,
+        // both outliving the call; a null signal mask leaves the mask as is.
+        let polled = unsafe { libc::ppoll(&mut poll, 1, &timeout, std::ptr::null()) };
+        if polled < 0 {
+            let error = std::io::Error::last_os_error();
+            if error.kind() != std::io::ErrorKind::Interrupted {
+                return Err(wait_error(&error));
+            }
+            if fetch_termination().is_some() {
+                return Err(PortIoError::Terminated {
+                    name: self.name.clone(),
+                });
+            }
         }
-        let waitset = WaitSetBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|e| wait_error(&e))?;
-        let guard = waitset
-            .attach_notification(&self.listener)
-            .map_err(|e| wait_error(&e))?;
-        let result = waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout)
-            .map_err(|e| wait_error(&e));
-        drop(guard);
         // Consume the notification so the socket is not readable next time.
         self.listener.try_wait(|_| {}).map_err(|e| wait_error(&e))?;
-        match result? {
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
-                Err(PortIoError::Terminated {
-                    name: self.name.clone(),
-                })
-            }
-            _ => Ok(()),
-        }
+        Ok(())
     }
 
     /// Publishers currently attached to the service.
