@@ -28,8 +28,9 @@ use shared::contract::ports;
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
     ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
-    STATE_QOS,
+    RECORDER_PROGRESS_QOS, STATE_QOS,
 };
+use std::cell::Cell;
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -172,6 +173,11 @@ pub struct Subscriptions {
     events: Subscription<Event>,
     event_publisher: Publisher<ipc::Service, Event, ()>,
     event_notifier: Notifier<ipc::Service>,
+    /// The newest state sequence taken in, for a lockstep plant's
+    /// backpressure (shared::contract::backpressure).
+    progress: ports::Sender<u64>,
+    /// The last value published on `progress`.
+    progress_sent: Cell<Option<u64>>,
     signalled_at_open: bool,
     run_id: String,
     node: Node<ipc::Service>,
@@ -202,7 +208,16 @@ impl Subscriptions {
             .notifier_builder()
             .create()
             .map_err(|e| port_error("notifier", &e))?;
+        // Before the state subscriber, which the launcher waits for: a
+        // lockstep plant then always sees this recorder's progress service.
+        let progress = ports::Sender::open(&node, &names.recorder_progress, &RECORDER_PROGRESS_QOS)
+            .map_err(|error| SubscribeError::Service {
+                service: names.recorder_progress.clone(),
+                reason: error.to_string(),
+            })?;
         Ok(Self {
+            progress,
+            progress_sent: Cell::new(None),
             state: Subscription::open(&node, &names.state, &STATE_QOS)?,
             command: Subscription::open(&node, &names.command, &COMMAND_QOS)?,
             diagnostics: Subscription::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
@@ -229,8 +244,10 @@ impl Subscriptions {
     /// plant's final sample was among them.
     fn drain_all(&self, recording: &mut Recording) -> Result<bool, RunError> {
         let mut saw_final = false;
+        let mut newest = self.progress_sent.get();
         self.state.drain(|sample| {
             saw_final |= sample.has(state_flags::FINAL);
+            newest = Some(newest.map_or(sample.sequence, |n| n.max(sample.sequence)));
             recording.on_state(sample, Instant::now())
         })?;
         self.command
@@ -247,6 +264,15 @@ impl Subscriptions {
             }
             recording.on_event(sample, Instant::now())
         })?;
+        // Published after every topic is drained: the samples up to `newest`
+        // and what answers them are out of the subscriber buffers. Best
+        // effort: a plant that misses it only waits longer.
+        if newest != self.progress_sent.get() {
+            if let Some(newest) = newest {
+                let _ = self.progress.send(newest);
+            }
+            self.progress_sent.set(newest);
+        }
         Ok(saw_final)
     }
 

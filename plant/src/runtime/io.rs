@@ -11,7 +11,7 @@ use shared::contract::liveness::Liveness;
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
     Command, Event, EventCode, EventLevel, EventSource, GroundTruth, ServiceNames, StateSample,
-    COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS,
+    COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, RECORDER_PROGRESS_QOS, STATE_QOS,
 };
 use std::time::Duration;
 
@@ -52,6 +52,14 @@ pub trait ContractIo {
     fn check_peers(&mut self, time_s: f64, sequence: u64) -> PeerReport;
     /// Connects late subscribers to the state history and wakes them.
     fn redeliver_state(&mut self) -> Result<(), PortIoError>;
+    /// Lockstep only: waits until the recorder (if one is attached) has
+    /// taken in enough samples that publishing sample `k` cannot overflow
+    /// its buffers (see [`shared::contract::backpressure`]). `false` on a
+    /// termination signal. Without a recorder it returns at once.
+    fn hold_for_recorder(&mut self, k: u64, time_s: f64) -> bool {
+        let _ = (k, time_s);
+        true
+    }
 }
 
 /// The plant's ports.
@@ -64,6 +72,9 @@ pub struct PlantPorts {
     pub ground_truth: Sender<GroundTruth>,
     /// Events out.
     pub events: Sender<Event>,
+    /// The recorder's progress service name (opened on first use, in
+    /// lockstep only: a realtime plant never waits for the recorder).
+    pub recorder_progress: String,
 }
 
 impl PlantPorts {
@@ -76,6 +87,7 @@ impl PlantPorts {
             ground_truth: Sender::open(node, &names.ground_truth, &GROUND_TRUTH_QOS)?,
             state: Sender::open(node, &names.state, &STATE_QOS)?,
             command,
+            recorder_progress: names.recorder_progress.clone(),
         })
     }
 }
@@ -86,6 +98,32 @@ pub struct IpcIo<'a> {
     ports: PlantPorts,
     liveness: Liveness,
     launcher_gone: bool,
+    recorder: RecorderProgress,
+}
+
+/// What the plant knows of the recorder's progress (lockstep).
+#[derive(Default)]
+struct RecorderProgress {
+    receiver: Option<Receiver<u64>>,
+    /// The newest state sequence the recorder has taken in.
+    recorded: Option<u64>,
+    /// The recorder stalled and was reported: not waited for until it
+    /// takes samples in again.
+    given_up: bool,
+}
+
+impl RecorderProgress {
+    /// Takes in the recorder's newest progress; `true` if it advanced.
+    fn update(&mut self) -> bool {
+        let Some(receiver) = &self.receiver else {
+            return false;
+        };
+        let before = self.recorded;
+        while let Ok(Some(recorded)) = receiver.receive() {
+            self.recorded = Some(self.recorded.map_or(recorded, |r| r.max(recorded)));
+        }
+        self.recorded != before
+    }
 }
 
 impl<'a> IpcIo<'a> {
@@ -96,6 +134,7 @@ impl<'a> IpcIo<'a> {
             ports,
             liveness,
             launcher_gone: false,
+            recorder: RecorderProgress::default(),
         }
     }
 }
@@ -172,5 +211,63 @@ impl ContractIo for IpcIo<'_> {
     fn redeliver_state(&mut self) -> Result<(), PortIoError> {
         self.ports.state.update_connections()?;
         self.ports.state.notify()
+    }
+
+    fn hold_for_recorder(&mut self, k: u64, time_s: f64) -> bool {
+        use shared::contract::backpressure::{must_wait, RECORDER_STALL};
+        if self.recorder.receiver.is_none() {
+            // Opened on first use; a plant that cannot open it runs as
+            // before (no recorder can be attached through it either).
+            self.recorder.receiver = Receiver::open(
+                self.node,
+                &self.ports.recorder_progress,
+                &RECORDER_PROGRESS_QOS,
+            )
+            .ok();
+        }
+        if self.recorder.update() {
+            self.recorder.given_up = false;
+        }
+        if self.recorder.given_up || !must_wait(k, self.recorder.recorded) {
+            return true;
+        }
+        let since = std::time::Instant::now();
+        loop {
+            let Some(receiver) = &self.recorder.receiver else {
+                return true;
+            };
+            if receiver.publisher_count() == 0 {
+                return true; // no recorder (or it left): nothing to wait for
+            }
+            let waited = receiver.wait_precise(Duration::from_millis(5));
+            if matches!(waited, Err(PortIoError::Terminated { .. })) {
+                return false;
+            }
+            self.recorder.update();
+            if !must_wait(k, self.recorder.recorded) {
+                return true;
+            }
+            if self.terminated() {
+                return false;
+            }
+            if since.elapsed() >= RECORDER_STALL {
+                self.recorder.given_up = true;
+                let text = format!(
+                    "the recorder took in nothing for {:.1} s (newest sample {:?}, plant at {k}): lockstep no longer waits for it, the recording may miss samples",
+                    RECORDER_STALL.as_secs_f64(),
+                    self.recorder.recorded
+                );
+                let event = Event::new(
+                    EventSource::Plant,
+                    EventLevel::Warn,
+                    EventCode::RecorderBehind,
+                    time_s,
+                    k,
+                    &text,
+                );
+                let _ = self.ports.events.send(event);
+                return true;
+            }
+        }
     }
 }

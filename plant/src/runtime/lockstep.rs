@@ -27,6 +27,12 @@ pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
 ) -> Result<(), RunError> {
     loop {
         let k = plant.sequence();
+        // Lossless by construction: never run further ahead of the
+        // recorder than its buffers hold (shared::contract::backpressure).
+        let time_s = k as f64 * plant.delta();
+        if !plant.io().hold_for_recorder(k, time_s) {
+            return Ok(());
+        }
         match plant.publish_sample()? {
             Published::Final(_) => {
                 plant.stop_driver()?;

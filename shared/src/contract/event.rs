@@ -140,6 +140,10 @@ event_codes! {
     /// Plant driver: the hardware reports that a command sent to it never
     /// arrived (e.g. a lost packet).
     ActuationLost = 71 => "actuation_lost",
+    /// Plant (lockstep): the recorder has not taken in the samples of the
+    /// backpressure window for [`crate::contract::backpressure::RECORDER_STALL`];
+    /// the plant goes on without waiting for it (the file may miss samples).
+    RecorderBehind = 72 => "recorder_behind",
 }
 
 /// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.

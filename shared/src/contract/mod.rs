@@ -35,6 +35,7 @@
 //! assert_eq!(sample.state(), &[0.5, 0.0, 1.0]);
 //! ```
 
+pub mod backpressure;
 mod event;
 pub mod handshake;
 pub mod liveness;
@@ -56,5 +57,6 @@ pub use payloads::{
     SOLVE_STATUS_CAPACITY, STATE_CAPACITY,
 };
 pub use qos::{
-    Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, HANDSHAKE_QOS, STATE_QOS,
+    Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, HANDSHAKE_QOS,
+    RECORDER_PROGRESS_QOS, STATE_QOS,
 };

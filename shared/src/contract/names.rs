@@ -79,6 +79,10 @@ pub struct ServiceNames {
     /// `mmpc/<run_id>/plant/report`: the plant's [`super::PlantReport`]
     /// (its confirmation of the handshake, history 1).
     pub plant_report: String,
+    /// `mmpc/<run_id>/recorder/progress`: the newest state sequence the
+    /// recorder has taken in (a `u64`, history 1), the backpressure that
+    /// keeps lockstep lossless (see [`super::backpressure`]).
+    pub recorder_progress: String,
 }
 
 impl ServiceNames {
@@ -95,6 +99,7 @@ impl ServiceNames {
             events: name("events"),
             scenario: name("scenario"),
             plant_report: name("plant/report"),
+            recorder_progress: name("recorder/progress"),
         })
     }
 

@@ -99,3 +99,16 @@ pub const HANDSHAKE_QOS: Qos = Qos {
     max_notifiers: 4,
     max_listeners: 8,
 };
+
+/// The recorder's progress (one `u64`, the newest state sequence it has
+/// taken in): history 1, so a plant that opens it late reads the current
+/// value; a small buffer, since only the newest value matters.
+pub const RECORDER_PROGRESS_QOS: Qos = Qos {
+    history_size: 1,
+    subscriber_max_buffer_size: 4,
+    max_publishers: 2,
+    max_subscribers: 8,
+    max_nodes: 12,
+    max_notifiers: 4,
+    max_listeners: 8,
+};
