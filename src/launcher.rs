@@ -115,12 +115,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let common = |role: &str| -> Vec<String> {
         let mut v = vec![role.to_string(), "--run-id".into(), scenario.run_id.clone()];
         v.extend(["--scenario".into(), path_arg(&files.scenario)]);
+        v.extend(args.realtime_args_of(role));
         v
     };
     let mut recorder_args = vec!["recorder".to_string(), "record".into()];
     recorder_args.extend(["--run-id".into(), scenario.run_id.clone()]);
     recorder_args.extend(["--output".into(), path_arg(&files.mcap)]);
     recorder_args.extend(["--scenario".into(), path_arg(&files.scenario)]);
+    recorder_args.extend(args.realtime_args_of("recorder"));
     // Subscribers that exist already (tools, tests) must not be mistaken
     // for the recorder.
     let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;

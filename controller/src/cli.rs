@@ -27,6 +27,9 @@ pub struct ControllerArgs {
     /// Solver threads (`1..=64`; overrides the scenario's `threads`).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
+    #[command(flatten)]
+    pub realtime: shared::realtime::RealtimeArgs,
 }
 
 /// The policy configuration a scenario names.
@@ -47,6 +50,7 @@ pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
 
 /// Runs the `controller` process.
 pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
+    args.realtime.apply()?;
     let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
     if let Some(threads) = args.threads {
         scenario.threads = threads;

@@ -38,6 +38,9 @@ pub struct PlantArgs {
     /// samples).
     #[arg(long)]
     pub ignore_target: bool,
+    /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
+    #[command(flatten)]
+    pub realtime: shared::realtime::RealtimeArgs,
 }
 
 fn parse_mode(text: &str) -> Result<ClockMode, String> {
@@ -50,6 +53,7 @@ fn parse_mode(text: &str) -> Result<ClockMode, String> {
 
 /// Runs the `plant` process.
 pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
+    args.realtime.apply()?;
     let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
     if let Some(mode) = args.mode {
         scenario.mode = mode;

@@ -56,6 +56,10 @@ pub struct RecordArgs {
     /// Run id: the service prefix `mmpc/<run-id>/`.
     #[arg(long)]
     pub run_id: String,
+    /// CPU affinity and memory locking (a recorder should not get a
+    /// real-time priority: it must never delay the control loop).
+    #[command(flatten)]
+    pub realtime: shared::realtime::RealtimeArgs,
     /// Output file (created or truncated).
     #[arg(long)]
     pub output: PathBuf,
@@ -112,6 +116,7 @@ fn bad_input(message: impl std::fmt::Display) -> anyhow::Result<ExitCode> {
 }
 
 fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
+    args.realtime.apply()?;
     let names = match ServiceNames::new(&args.run_id) {
         Ok(names) => names,
         Err(error) => return bad_input(format_args!("--run-id: {error}")),

@@ -22,5 +22,6 @@ pub mod contract;
 pub mod disturbance;
 pub mod integrate;
 pub mod model;
+pub mod realtime;
 pub mod scenario;
 pub mod unicycle;

@@ -90,6 +90,17 @@ pub struct RunArgs {
     /// Do not print progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Run the plant and the controller under SCHED_FIFO with this
+    /// priority (1–99; never the recorder or the launcher).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub realtime_priority: Option<i32>,
+    /// Lock the plant's and the controller's memory (mlockall).
+    #[arg(long)]
+    pub lock_memory: bool,
+    /// Pin a role to a CPU: `--cpu plant=1 --cpu controller=0` (roles:
+    /// plant, controller, recorder).
+    #[arg(long, value_name = "ROLE=K", value_parser = parse_role_cpu)]
+    pub cpu: Vec<(String, usize)>,
 }
 
 /// Merges defaults, the config file and the flags, and validates the result.
@@ -195,6 +206,38 @@ fn generated_run_id() -> String {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     format!("run-{seconds}-{}", std::process::id())
+}
+
+/// Parses `ROLE=K` of `--cpu`.
+fn parse_role_cpu(text: &str) -> Result<(String, usize), String> {
+    let (role, cpu) = text
+        .split_once('=')
+        .ok_or_else(|| format!("'{text}': expected ROLE=K, e.g. plant=1"))?;
+    if !["plant", "controller", "recorder"].contains(&role) {
+        return Err(format!("'{role}': expected plant, controller or recorder"));
+    }
+    let cpu = cpu
+        .parse()
+        .map_err(|_| format!("'{cpu}': expected a CPU number"))?;
+    Ok((role.to_string(), cpu))
+}
+
+impl RunArgs {
+    /// The real-time flags to pass on to `role`.
+    pub fn realtime_args_of(&self, role: &str) -> Vec<String> {
+        let scheduled = role == "plant" || role == "controller";
+        let options = shared::realtime::RealtimeArgs {
+            realtime_priority: self.realtime_priority.filter(|_| scheduled),
+            lock_memory: self.lock_memory && scheduled,
+            cpu: self
+                .cpu
+                .iter()
+                .rev()
+                .find(|(r, _)| r == role)
+                .map(|(_, k)| *k),
+        };
+        options.to_args()
+    }
 }
 
 #[cfg(test)]

@@ -215,6 +215,14 @@ impl Drop for Background {
     }
 }
 
+/// Puts the calling thread back under SCHED_OTHER (threads inherit their
+/// creator's policy); failure leaves it as it was.
+fn reset_to_normal_scheduling() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid sched_param for the call's duration.
+    let _ = unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+}
+
 /// Watches the nodes of one run.
 pub struct Liveness {
     run_id: String,
@@ -268,6 +276,9 @@ impl Liveness {
         let spawned = std::thread::Builder::new()
             .name("liveness".into())
             .spawn(move || loop {
+                // Never real-time: a SCHED_FIFO loop thread (see
+                // crate::realtime) must not hand its priority to listing.
+                reset_to_normal_scheduling();
                 let snapshot = list_run_nodes(&config, &run_id, own_id);
                 if sender.send(snapshot).is_err() {
                     return;
