@@ -10,7 +10,12 @@
 //!   skewed by the machine's load changing between runs;
 //! * `--recorder`: also run the realtime part with a recorder attached (the
 //!   RTT with and without a third reader);
-//! * `--skip-lockstep`: leave out part 3.
+//! * `--skip-lockstep`: leave out part 3;
+//! * `--rt-priority N`: instead of parts 2 and 3, run the realtime part
+//!   under two busy-loop CPU hogs (one per core), without and then with
+//!   `--realtime-priority N --lock-memory` on plant and controller, and
+//!   print the table of overruns and p99 (if the OS refuses SCHED_FIFO,
+//!   the plant exits with the OS error and the bench says so).
 //!
 //! It measures, on this machine, in one run:
 //!
@@ -67,6 +72,16 @@ fn main() {
         "baseline ping-pong (event-driven, paced):   RTT µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % ping {:.1} pong {:.1}",
         baseline.p50, baseline.p99, baseline.max, baseline.cpu_a, baseline.cpu_b
     );
+    let rt_priority = args
+        .iter()
+        .position(|a| a == "--rt-priority")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    if let Some(priority) = rt_priority {
+        rt_comparison(&dir, samples, &priority, &baseline);
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     let mut runs = vec![("this build".to_string(), BIN.to_string(), false)];
     if with_recorder {
         runs.push(("this build + recorder".to_string(), BIN.to_string(), true));
@@ -90,6 +105,52 @@ fn main() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Realtime under two CPU hogs, without and with real-time scheduling.
+fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let hogs: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = std::sync::Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    print_load("hogs running");
+    let plain = realtime_with(dir, samples, BIN, false, &[]);
+    let rt_args = ["--realtime-priority", priority, "--lock-memory"];
+    let scheduled = realtime_with(dir, samples, BIN, false, &rt_args);
+    stop.store(true, Ordering::Relaxed);
+    for hog in hogs {
+        let _ = hog.join();
+    }
+    println!("| under two CPU hogs | p50 µs | p99 µs | max µs | overruns |");
+    println!("|---|---|---|---|---|");
+    println!(
+        "| baseline ping-pong (no hogs) | {:.1} | {:.1} | {:.1} | — |",
+        baseline.p50, baseline.p99, baseline.max
+    );
+    for (label, numbers) in [
+        ("default scheduling".to_string(), plain),
+        (
+            format!("--realtime-priority {priority} --lock-memory"),
+            scheduled,
+        ),
+    ] {
+        match numbers {
+            Some(n) => println!(
+                "| {label} | {:.1} | {:.1} | {:.1} | {} of {} |",
+                n.p50, n.p99, n.max, n.overruns, n.samples
+            ),
+            None => println!("| {label} | refused by the OS (see the plant's error above) | | | |"),
+        }
+    }
 }
 
 fn print_load(when: &str) {
@@ -253,6 +314,18 @@ fn spawn_bin(bin: &str, args: &[&str]) -> Child {
 }
 
 fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers {
+    realtime_with(dir, samples, bin, with_recorder, &[]).expect("the plant wrote no statistics")
+}
+
+/// One realtime run; `extra` goes to plant and controller. `None` if the
+/// plant wrote no statistics (it failed, e.g. a refused `--realtime-priority`).
+fn realtime_with(
+    dir: &Path,
+    samples: u64,
+    bin: &str,
+    with_recorder: bool,
+    extra: &[&str],
+) -> Option<Numbers> {
     static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let run_id = format!("bench-rt-{}-{n}", std::process::id());
@@ -263,6 +336,7 @@ fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers
         &format!("policy = \"kaux\"\nmode = \"realtime\"\ndelta = {DELTA_S}\nt_max = {t_max}\nx0 = [0.5, 0.0, 1.0]\n"),
     );
     let stats_path = dir.join("rt-stats.json");
+    let _ = std::fs::remove_file(&stats_path);
     let scenario_arg = scenario.to_str().unwrap();
     let mcap = dir.join(format!("{run_id}.mcap"));
     let mut recorder = with_recorder.then(|| {
@@ -283,30 +357,29 @@ fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers
     if recorder.is_some() {
         std::thread::sleep(Duration::from_millis(500));
     }
-    let mut controller = spawn_bin(
-        bin,
-        &[
-            "controller",
-            "--run-id",
-            &run_id,
-            "--scenario",
-            scenario_arg,
-        ],
-    );
-    let mut plant = spawn_bin(
-        bin,
-        &[
-            "plant",
-            "--run-id",
-            &run_id,
-            "--scenario",
-            scenario_arg,
-            "--ignore-target",
-            "--stats-raw",
-            "--stats",
-            stats_path.to_str().unwrap(),
-        ],
-    );
+    let mut controller_args = vec![
+        "controller",
+        "--run-id",
+        &run_id,
+        "--scenario",
+        scenario_arg,
+    ];
+    controller_args.extend_from_slice(extra);
+    let mut controller = spawn_bin(bin, &controller_args);
+    let stats_arg = stats_path.to_str().unwrap();
+    let mut plant_args = vec![
+        "plant",
+        "--run-id",
+        &run_id,
+        "--scenario",
+        scenario_arg,
+        "--ignore-target",
+        "--stats-raw",
+        "--stats",
+        stats_arg,
+    ];
+    plant_args.extend_from_slice(extra);
+    let mut plant = spawn_bin(bin, &plant_args);
     let started = Instant::now();
     let controller_pid = controller.id().to_string();
     // Sample the controller's CPU just before the plant ends the run.
@@ -321,7 +394,7 @@ fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers
         terminate(recorder);
     }
     let stats: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
     let mut raw: Vec<f64> = stats["ipc_latency_raw_us"]
         .as_array()
         .unwrap()
@@ -330,7 +403,7 @@ fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers
         .collect();
     let (p50, p99, max) = percentiles(&mut raw);
     let plant_wall = stats["wall_s"].as_f64().unwrap_or(wall);
-    Numbers {
+    Some(Numbers {
         p50,
         p99,
         max,
@@ -341,7 +414,7 @@ fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers
         overruns: stats["overruns"].as_u64().unwrap_or(0),
         samples: stats["samples"].as_u64().unwrap_or(0),
         max_lateness_us: stats["max_lateness_us"].as_f64().unwrap_or(0.0),
-    }
+    })
 }
 
 /// Samples per second of lockstep runs at the default δ, for `nc`, over
