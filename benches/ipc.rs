@@ -1,7 +1,23 @@
 //! IPC benchmark of the three-process system (prints numbers, asserts none).
 //!
 //! `cargo bench --bench ipc` (add `-- --samples N` to change the realtime
-//! sample count, default 10 000). It measures, on this machine, in one run:
+//! sample count, default 10 000; the issue-16 target run is
+//! `cargo bench --bench ipc -- --samples 100000`). Options:
+//!
+//! * `--compare LABEL=BINARY` (repeatable): also run the realtime part with
+//!   another build of `minmax-mpc` (say, the commit before a change), back
+//!   to back with this one in the same run, so a before/after ratio is not
+//!   skewed by the machine's load changing between runs;
+//! * `--recorder`: also run the realtime part with a recorder attached (the
+//!   RTT with and without a third reader);
+//! * `--skip-lockstep`: leave out part 3;
+//! * `--rt-priority N`: instead of parts 2 and 3, run the realtime part
+//!   under two busy-loop CPU hogs (one per core), without and then with
+//!   `--realtime-priority N --lock-memory` on plant and controller, and
+//!   print the table of overruns and p99 (if the OS refuses SCHED_FIFO,
+//!   the plant exits with the OS error and the bench says so).
+//!
+//! It measures, on this machine, in one run:
 //!
 //! 1. **Baseline**: a minimal iceoryx2 ping-pong between this process and a
 //!    copy of itself — a 96-byte sample out, a 72-byte answer back, both
@@ -37,29 +53,49 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(10_000);
+    let compare: Vec<(String, String)> = args
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| *a == "--compare")
+        .filter_map(|(i, _)| args.get(i + 1))
+        .filter_map(|v| v.split_once('='))
+        .map(|(label, bin)| (label.to_string(), bin.to_string()))
+        .collect();
+    let with_recorder = args.iter().any(|a| a == "--recorder");
     let dir = std::env::temp_dir().join(format!("mmpc-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
 
     println!("IPC bench: {samples} samples at δ = {} ms", DELTA_S * 1e3);
+    print_load("start");
     let baseline = ping_pong(samples);
     println!(
         "baseline ping-pong (event-driven, paced):   RTT µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % ping {:.1} pong {:.1}",
         baseline.p50, baseline.p99, baseline.max, baseline.cpu_a, baseline.cpu_b
     );
-    let ours = realtime(&dir, samples);
-    println!(
-        "plant⇄controller realtime (IPC only):       lat µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % plant {:.1} controller {:.1}",
-        ours.p50, ours.p99, ours.max, ours.cpu_a, ours.cpu_b
-    );
-    println!(
-        "  round trip incl. compute µs: p50 {:.1} p99 {:.1}; deadline overruns {} of {} (>0.1 δ late), max lateness {:.0} µs",
-        ours.rtt_p50, ours.rtt_p99, ours.overruns, ours.samples, ours.max_lateness_us
-    );
-    println!(
-        "overhead ratio to baseline: p50 {:.2}×, p99 {:.2}× (target p99 ≤ 2×)",
-        ours.p50 / baseline.p50,
-        ours.p99 / baseline.p99
-    );
+    let rt_priority = args
+        .iter()
+        .position(|a| a == "--rt-priority")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    if let Some(priority) = rt_priority {
+        rt_comparison(&dir, samples, &priority, &baseline);
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    let mut runs = vec![("this build".to_string(), BIN.to_string(), false)];
+    if with_recorder {
+        runs.push(("this build + recorder".to_string(), BIN.to_string(), true));
+    }
+    runs.extend(compare.into_iter().map(|(l, b)| (l, b, false)));
+    for (label, bin, recorder) in &runs {
+        let ours = realtime(&dir, samples, bin, *recorder);
+        print_realtime(label, &ours, &baseline);
+    }
+    print_load("end of realtime");
+    if args.iter().any(|a| a == "--skip-lockstep") {
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     for nc in [1usize, 2] {
         match lockstep(&dir, nc) {
             Some((policy, per_s, factor)) => println!(
@@ -69,6 +105,73 @@ fn main() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Realtime under two CPU hogs, without and with real-time scheduling.
+fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let hogs: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = std::sync::Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    print_load("hogs running");
+    let plain = realtime_with(dir, samples, BIN, false, &[]);
+    let rt_args = ["--realtime-priority", priority, "--lock-memory"];
+    let scheduled = realtime_with(dir, samples, BIN, false, &rt_args);
+    stop.store(true, Ordering::Relaxed);
+    for hog in hogs {
+        let _ = hog.join();
+    }
+    println!("| under two CPU hogs | p50 µs | p99 µs | max µs | overruns |");
+    println!("|---|---|---|---|---|");
+    println!(
+        "| baseline ping-pong (no hogs) | {:.1} | {:.1} | {:.1} | — |",
+        baseline.p50, baseline.p99, baseline.max
+    );
+    for (label, numbers) in [
+        ("default scheduling".to_string(), plain),
+        (
+            format!("--realtime-priority {priority} --lock-memory"),
+            scheduled,
+        ),
+    ] {
+        match numbers {
+            Some(n) => println!(
+                "| {label} | {:.1} | {:.1} | {:.1} | {} of {} |",
+                n.p50, n.p99, n.max, n.overruns, n.samples
+            ),
+            None => println!("| {label} | refused by the OS (see the plant's error above) | | | |"),
+        }
+    }
+}
+
+fn print_load(when: &str) {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load average ({when}): {}", load.trim());
+}
+
+fn print_realtime(label: &str, ours: &Numbers, baseline: &Numbers) {
+    println!(
+        "plant⇄controller realtime (IPC only) [{label}]: lat µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % plant {:.1} controller {:.1}",
+        ours.p50, ours.p99, ours.max, ours.cpu_a, ours.cpu_b
+    );
+    println!(
+        "  round trip incl. compute µs: p50 {:.1} p99 {:.1}; deadline overruns {} of {} (>0.1 δ late), max lateness {:.0} µs",
+        ours.rtt_p50, ours.rtt_p99, ours.overruns, ours.samples, ours.max_lateness_us
+    );
+    println!(
+        "  overhead ratio to baseline: p50 {:.2}×, p99 {:.2}× (target p99 ≤ 2×)",
+        ours.p50 / baseline.p50,
+        ours.p99 / baseline.p99
+    );
 }
 
 struct Numbers {
@@ -183,7 +286,7 @@ fn wait_until(node: &IpcNode, receiver: &Receiver<Command>, due: Instant) {
         }
         let remaining = due - now;
         if remaining > Duration::from_millis(1) {
-            let _ = receiver.wait_epoll(remaining - Duration::from_millis(1));
+            let _ = receiver.wait_precise(remaining - Duration::from_millis(1));
             while receiver.receive().ok().flatten().is_some() {}
         } else {
             sleep(node, remaining);
@@ -198,7 +301,11 @@ fn write_scenario(dir: &Path, name: &str, body: &str) -> PathBuf {
 }
 
 fn spawn(args: &[&str]) -> Child {
-    Process::new(BIN)
+    spawn_bin(BIN, args)
+}
+
+fn spawn_bin(bin: &str, args: &[&str]) -> Child {
+    Process::new(bin)
         .args(args)
         .env("IOX2_LOG_LEVEL", "Error")
         .stdout(Stdio::null())
@@ -206,8 +313,22 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
-fn realtime(dir: &Path, samples: u64) -> Numbers {
-    let run_id = format!("bench-rt-{}", std::process::id());
+fn realtime(dir: &Path, samples: u64, bin: &str, with_recorder: bool) -> Numbers {
+    realtime_with(dir, samples, bin, with_recorder, &[]).expect("the plant wrote no statistics")
+}
+
+/// One realtime run; `extra` goes to plant and controller. `None` if the
+/// plant wrote no statistics (it failed, e.g. a refused `--realtime-priority`).
+fn realtime_with(
+    dir: &Path,
+    samples: u64,
+    bin: &str,
+    with_recorder: bool,
+    extra: &[&str],
+) -> Option<Numbers> {
+    static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let run_id = format!("bench-rt-{}-{n}", std::process::id());
     let t_max = samples as f64 * DELTA_S;
     let scenario = write_scenario(
         dir,
@@ -215,15 +336,38 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
         &format!("policy = \"kaux\"\nmode = \"realtime\"\ndelta = {DELTA_S}\nt_max = {t_max}\nx0 = [0.5, 0.0, 1.0]\n"),
     );
     let stats_path = dir.join("rt-stats.json");
+    let _ = std::fs::remove_file(&stats_path);
     let scenario_arg = scenario.to_str().unwrap();
-    let mut controller = spawn(&[
+    let mcap = dir.join(format!("{run_id}.mcap"));
+    let mut recorder = with_recorder.then(|| {
+        spawn_bin(
+            bin,
+            &[
+                "recorder",
+                "record",
+                "--run-id",
+                &run_id,
+                "--output",
+                mcap.to_str().unwrap(),
+                "--scenario",
+                scenario_arg,
+            ],
+        )
+    });
+    if recorder.is_some() {
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let mut controller_args = vec![
         "controller",
         "--run-id",
         &run_id,
         "--scenario",
         scenario_arg,
-    ]);
-    let mut plant = spawn(&[
+    ];
+    controller_args.extend_from_slice(extra);
+    let mut controller = spawn_bin(bin, &controller_args);
+    let stats_arg = stats_path.to_str().unwrap();
+    let mut plant_args = vec![
         "plant",
         "--run-id",
         &run_id,
@@ -232,8 +376,10 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
         "--ignore-target",
         "--stats-raw",
         "--stats",
-        stats_path.to_str().unwrap(),
-    ]);
+        stats_arg,
+    ];
+    plant_args.extend_from_slice(extra);
+    let mut plant = spawn_bin(bin, &plant_args);
     let started = Instant::now();
     let controller_pid = controller.id().to_string();
     // Sample the controller's CPU just before the plant ends the run.
@@ -244,8 +390,11 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
     }
     let wall = started.elapsed().as_secs_f64();
     terminate(&mut controller);
+    if let Some(recorder) = recorder.as_mut() {
+        terminate(recorder);
+    }
     let stats: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
     let mut raw: Vec<f64> = stats["ipc_latency_raw_us"]
         .as_array()
         .unwrap()
@@ -254,7 +403,7 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
         .collect();
     let (p50, p99, max) = percentiles(&mut raw);
     let plant_wall = stats["wall_s"].as_f64().unwrap_or(wall);
-    Numbers {
+    Some(Numbers {
         p50,
         p99,
         max,
@@ -265,7 +414,7 @@ fn realtime(dir: &Path, samples: u64) -> Numbers {
         overruns: stats["overruns"].as_u64().unwrap_or(0),
         samples: stats["samples"].as_u64().unwrap_or(0),
         max_lateness_us: stats["max_lateness_us"].as_f64().unwrap_or(0.0),
-    }
+    })
 }
 
 /// Samples per second of lockstep runs at the default δ, for `nc`, over

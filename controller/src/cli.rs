@@ -27,6 +27,9 @@ pub struct ControllerArgs {
     /// Solver threads (`1..=64`; overrides the scenario's `threads`).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
+    #[command(flatten)]
+    pub realtime: shared::realtime::RealtimeArgs,
 }
 
 /// The policy configuration a scenario names.
@@ -62,6 +65,8 @@ pub fn run_with<D, const N: usize, const M: usize, const P: usize>(
 where
     D: crate::solver::SolverModel<N, M, P> + Clone + Send + Sync + 'static,
 {
+    // Before the solver's threads exist, so that they inherit it.
+    args.realtime.apply()?;
     if let Some(threads) = args.threads {
         scenario.threads = threads;
     }
@@ -76,7 +81,7 @@ where
         ports,
         policy,
         model,
-        Liveness::new(&node, &scenario.run_id),
+        Liveness::new(&node, &scenario.run_id).in_background(),
         ScenarioAnnouncement::from_scenario(&scenario),
     );
     controller.run()?;
