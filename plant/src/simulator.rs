@@ -158,7 +158,7 @@ mod tests {
         let record = sim.advance(&nalgebra::SVector::from([1.0, 1.0]));
         let delta = model.params().delta;
         assert_eq!(record.interval, 0);
-        assert_eq!(record.disturbance, 0.1);
+        assert_eq!(record.disturbance[0], 0.1);
         assert!((sim.state()[0] - (0.5 + 2.2 * delta)).abs() < 1e-12);
         assert_eq!(sim.interval(), 1);
         assert!((sim.time_s() - delta).abs() < 1e-15);

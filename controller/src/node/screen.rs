@@ -254,7 +254,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::unicycle::UnicycleParams;
+    use shared::unicycle::{Unicycle, UnicycleParams};
 
     fn model() -> Unicycle {
         Unicycle::new(UnicycleParams::default()).unwrap()
