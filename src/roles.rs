@@ -65,11 +65,15 @@ impl Role {
 /// The model a role runs: `--model` where the role has it, else the
 /// scenario file's `model`, else `None` (the registry's default).
 pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
+    // A file that cannot be read or parsed names no model here: the role
+    // reads it again and reports the error in its own words (`--config`,
+    // `--scenario`), as it did before models were chosen.
     let from_file = |path: Option<&Path>| -> anyhow::Result<Option<String>> {
-        match path {
-            Some(path) => Ok(shared::scenario::Scenario::model_name_in(path)?),
-            None => Ok(None),
-        }
+        Ok(path.and_then(|path| {
+            shared::scenario::Scenario::model_name_in(path)
+                .ok()
+                .flatten()
+        }))
     };
     match role {
         Role::Run(args) => match &args.model {
