@@ -109,6 +109,7 @@ class EventCode(enum.IntEnum):
     TIME_LIMIT_CLAIM_MISMATCH = 66
     MEASUREMENT_LOST = 70
     ACTUATION_LOST = 71
+    RECORDER_BEHIND = 72
 
 
 # A STOP with one of these reasons: the controller refuses the run (launcher exit 6).
