@@ -234,6 +234,9 @@ fn false_left_x_and_time_limit_claims_are_refused_by_the_controller() {
             "lockstep",
             "--policy",
             "kaux",
+            // Far from the rim of X (the demo's default x0 is on it, where
+            // a LEFT_X claim is possible and so is not refused).
+            "--x0=-0.5,0.3,0",
             "--run-id",
             &id,
             "--output-dir",

@@ -24,8 +24,8 @@ use ipc_support::fuzz::{
 use ipc_support::*;
 use shared::contract::ports::{create_node, Receiver, Sender};
 use shared::contract::{
-    command_status, state_flags, Command, Event, EventCode, EventSource, ServiceNames, StateSample,
-    COMMAND_QOS, EVENTS_QOS, STATE_QOS,
+    command_status, state_flags, Command, Event, EventCode, EventSource, ScenarioAnnouncement,
+    ServiceNames, StateSample, COMMAND_QOS, EVENTS_QOS, STATE_QOS,
 };
 use shared::scenario::Scenario;
 use shared::unicycle::Unicycle;
@@ -61,6 +61,9 @@ struct Generator {
     last: Option<u64>,
     /// δ of the scenario: `time_s = k δ` (the handshake's check).
     delta: f64,
+    /// The scenario as the controller announces it: the claim rules
+    /// (`LEFT_X` possible, `TIME_LIMIT` due) the oracle applies.
+    announced: ScenarioAnnouncement,
 }
 
 const KINDS: &[&str] = &[
@@ -188,8 +191,13 @@ impl Generator {
                 (self.sample(k, x, flags), Expect::Decide)
             }
             "good_unknown_flags" => {
-                // Not the flags the handshake checks (mode, Θ claim).
-                let checked = state_flags::FINAL | state_flags::IN_TARGET | state_flags::LOCKSTEP;
+                // Not the flags the handshake checks (mode, the Θ, X and
+                // time-limit claims).
+                let checked = state_flags::FINAL
+                    | state_flags::IN_TARGET
+                    | state_flags::LEFT_X
+                    | state_flags::TIME_LIMIT
+                    | state_flags::LOCKSTEP;
                 let bits = (self.rng.next_u64() as u32) & !checked;
                 (self.sample(k, x, bits), Expect::Decide)
             }
@@ -225,10 +233,31 @@ impl Generator {
                     (state_flags::LEFT_X, EventCode::LeftStateConstraint),
                     (state_flags::TIME_LIMIT, EventCode::TimeLimit),
                 ]);
+                // Only true claims: a false one refuses the whole run (the
+                // controller then stops every later sample), which the
+                // claim tests in intake.rs and tests/conformance.rs cover.
+                let (bits, code) = if bits == state_flags::TIME_LIMIT
+                    && !self.announced.time_limit_claim_holds(k)
+                {
+                    (state_flags::LEFT_X, EventCode::LeftStateConstraint)
+                } else {
+                    (bits, code)
+                };
                 if bits == state_flags::IN_TARGET {
-                    // A true claim: the state is in Θ.
+                    // The state is in Θ.
                     x = [0.01, -0.02, 0.1];
+                } else if bits == state_flags::LEFT_X {
+                    // Near the edge of X, where leaving it in the last
+                    // interval is possible.
+                    let a = self.rng.uniform(-3.0, 3.0);
+                    let r = self.radius * 0.9999;
+                    x[0] = r * a.cos();
+                    x[1] = r * a.sin();
                 }
+                assert!(
+                    bits != state_flags::LEFT_X || self.announced.left_x_claim_possible(&x),
+                    "the oracle's LEFT_X state must be a possible claim"
+                );
                 let s = self.sample(k, x, state_flags::FINAL | bits);
                 (s, stop(code))
             }
@@ -313,6 +342,7 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
         radius: scenario.params().radius,
         last: None,
         delta: scenario.params().delta,
+        announced: ScenarioAnnouncement::from_scenario(&scenario),
     };
     let mut sent = 0;
     let mut tally = Tally::default();
