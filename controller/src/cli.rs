@@ -81,7 +81,7 @@ where
         ports,
         policy,
         model,
-        Liveness::new(&node, &scenario.run_id).in_background(),
+        Liveness::new(&node, &scenario.run_id),
         ScenarioAnnouncement::from_scenario(&scenario),
     );
     controller.run()?;

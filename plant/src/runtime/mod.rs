@@ -623,11 +623,7 @@ pub fn run_plant<D: PlantDriver>(
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| RunError::Driver(Box::new(e)))?;
     let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names)?;
-    let io = IpcIo::new(
-        &node,
-        ports,
-        Liveness::new(&node, &scenario.run_id).in_background(),
-    );
+    let io = IpcIo::new(&node, ports, Liveness::new(&node, &scenario.run_id));
     let settings = PlantSettings {
         raw_latencies: options.raw_latencies,
         ignore_target: options.ignore_target,
