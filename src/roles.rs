@@ -91,6 +91,7 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
         Role::Controller(args) => from_file(args.scenario.as_deref()),
         Role::Recorder(args) => match &args.command {
             recorder::cli::RecorderCommand::Record(record) => from_file(record.scenario.as_deref()),
+            recorder::cli::RecorderCommand::Layout { model } => Ok(model.clone()),
             _ => Ok(None),
         },
         Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => Ok(None),
@@ -166,7 +167,11 @@ pub(crate) fn run_unicycle_legacy(role: Role) -> anyhow::Result<ExitCode> {
         Role::Sim(args) => sim::run(args),
         Role::Plant(args) => plant::cli::run(args),
         Role::Controller(args) => controller::cli::run(args),
-        Role::Recorder(args) => recorder::cli::run(args),
+        Role::Recorder(args) => crate::system::recording::run(
+            &crate::system::unicycle::UnicycleSystem,
+            args,
+            recorder::layout::SceneKind::Unicycle,
+        ),
         Role::Experiments(args) => experiments::run(args),
         Role::Replay(args) => replay::run(args),
         Role::Conformance(args) => conformance::run(args),
@@ -183,6 +188,11 @@ where
 {
     match role {
         Role::Sim(args) => sim::run_for(system, args, None),
+        Role::Recorder(args) => crate::system::recording::run(
+            system,
+            args,
+            recorder::layout::SceneKind::Described,
+        ),
         _ => Err(exit::bad_input(format!(
             "model '{}': this role is not generic over the model yet (issue 14, step 3)",
             system.name()

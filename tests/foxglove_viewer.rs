@@ -27,52 +27,15 @@
 //! (`.ci/setup.d/10-python-venv.sh`); without them the test fails and names
 //! the script. One viewer pass takes about a minute.
 
+#[path = "foxglove/support.rs"]
+mod support;
+
 use serde_json::Value;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use support::{check_recording, file_facts, require_tools, root, temp_dir, view};
 
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const VIEWER_SETUP: &str = ".ci/setup.d/20-foxglove-viewer.sh";
-/// The whole viewer run (both recordings) is killed after this.
-const VIEWER_LIMIT: Duration = Duration::from_secs(400);
-
-fn root() -> &'static Path {
-    Path::new(ROOT)
-}
-
-/// Fails with the setup script's name when a tool is missing.
-fn require_tools() {
-    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
-    assert!(
-        Path::new(&chromium).exists(),
-        "{chromium} missing: run bash {VIEWER_SETUP}"
-    );
-    let node = Command::new("node").arg("--version").output();
-    assert!(
-        node.is_ok_and(|o| o.status.success()),
-        "node (Node.js) missing: run bash {VIEWER_SETUP}"
-    );
-    let studio = root().join("tests/foxglove/node_modules/@foxglove/studio-base/assets/index.js");
-    assert!(
-        studio.exists(),
-        "{} missing: run bash {VIEWER_SETUP}",
-        studio.display()
-    );
-    assert!(
-        root().join(".venv/bin/python").exists(),
-        ".venv/bin/python missing: run bash .ci/setup.d/10-python-venv.sh"
-    );
-}
-
-fn temp_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("foxglove-viewer-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
 
 /// Runs the demo (`minmax-mpc run`, default scenario) in `mode`; returns the
 /// recording's path.
@@ -103,196 +66,17 @@ fn run_demo(dir: &Path, mode: &str) -> PathBuf {
     PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
 }
 
-/// The file's topics, counts and first/last log time, counted by the Python
-/// `mcap` package from the records.
-fn file_facts(file: &Path) -> Value {
-    let output = Command::new(root().join(".venv/bin/python"))
-        .arg(root().join("tests/foxglove/mcap_facts.py"))
-        .arg(file)
-        .output()
-        .expect("run mcap_facts.py");
-    assert!(
-        output.status.success(),
-        "mcap_facts.py {}: {}",
-        file.display(),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    serde_json::from_slice(&output.stdout).expect("mcap_facts.py JSON")
-}
-
-/// Opens the recordings in the viewer; returns its report.
-fn view(dir: &Path, recordings: &[(&str, &Path)]) -> Value {
-    let report_path = dir.join("viewer-report.json");
-    let mut command = Command::new("node");
-    command
-        .arg(root().join("tests/foxglove/view-recording.mjs"))
-        .arg("--layout")
-        .arg(root().join("docs/foxglove-layout.json"))
-        .arg("--out")
-        .arg(dir.join("viewer"));
-    for (name, file) in recordings {
-        command.arg(format!("{name}={}", file.display()));
-    }
-    let mut child = command
-        .stdout(std::fs::File::create(&report_path).expect("report file"))
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start node");
-    let start = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("poll node") {
-            break status;
-        }
-        if start.elapsed() > VIEWER_LIMIT {
-            let _ = child.kill();
-            panic!("the viewer did not finish within {VIEWER_LIMIT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    };
-    assert!(status.success(), "view-recording.mjs failed ({status})");
-    let text = std::fs::read_to_string(&report_path).expect("viewer report");
-    serde_json::from_str(&text).expect("viewer report JSON")
-}
-
-/// `(panel id, series label, path)` of every Plot series in the layout.
-fn layout_plot_series() -> Vec<(String, String, String)> {
-    let text = std::fs::read_to_string(root().join("docs/foxglove-layout.json")).expect("layout");
-    let layout: Value = serde_json::from_str(&text).expect("layout JSON");
-    let mut series = Vec::new();
-    for (id, config) in layout["configById"].as_object().expect("configById") {
-        if !id.starts_with("Plot!") {
-            continue;
-        }
-        for path in config["paths"].as_array().into_iter().flatten() {
-            let value = path["value"].as_str().unwrap_or_default().to_string();
-            let label = path["label"].as_str().unwrap_or(&value).to_string();
-            series.push((id.clone(), label, value));
-        }
-    }
-    series
-}
-
-/// Shown (ms, as the sidebar displays it) against the true time (ns).
-fn within_display_precision(shown_ms: &Value, true_ns: i128) -> bool {
-    shown_ms
-        .as_f64()
-        .is_some_and(|ms| (ms as i128 * 1_000_000 - true_ns).abs() < 1_000_000)
-}
-
-/// Everything the viewer shows that disagrees with the file.
-fn check_recording(name: &str, shown: &Value, facts: &Value) -> Vec<String> {
-    let mut failures = Vec::new();
-    let mut fail = |what: String| failures.push(format!("{name}: {what}"));
-
-    let problems = &shown["problems"];
-    if problems["badge"] != 0 || !problems["listed"].as_array().is_some_and(Vec::is_empty) {
-        fail(format!(
-            "Data source sidebar lists {} problems: {}",
-            problems["badge"], problems["listed"]
-        ));
-    }
-
-    // Topics: the same set, each with its schema and count.
-    let in_file: BTreeMap<String, (String, u64)> = facts["topics"]
-        .as_object()
-        .expect("topics")
-        .iter()
-        .map(|(topic, t)| {
-            let schema = t["schema"].as_str().unwrap_or_default().to_string();
-            (topic.clone(), (schema, t["count"].as_u64().unwrap_or(0)))
-        })
-        .collect();
-    let listed: BTreeMap<String, (String, u64)> = shown["topics"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .map(|t| {
-            let schema = t["schema"].as_str().unwrap_or_default().to_string();
-            let topic = t["topic"].as_str().unwrap_or_default().to_string();
-            (topic, (schema, t["count"].as_u64().unwrap_or(0)))
-        })
-        .collect();
-    if listed != in_file {
-        fail(format!(
-            "topics (schema, count) listed {listed:?}, in the file {in_file:?}"
-        ));
-    }
-
-    // Times: the first and last message of the run.
-    let first = facts["first_log_time_ns"].as_i64().unwrap_or(0) as i128;
-    let last = facts["last_log_time_ns"].as_i64().unwrap_or(0) as i128;
-    for (label, key, true_ns) in [
-        ("START TIME", "startTimeMs", first),
-        ("END TIME", "endTimeMs", last),
-        ("DURATION", "durationMs", last - first),
-    ] {
-        if !within_display_precision(&shown[key], true_ns) {
-            let text_key = key.trim_end_matches("Ms");
-            fail(format!(
-                "{label} shows '{}', the file's is {:.3} ms",
-                shown[text_key].as_str().unwrap_or("?"),
-                true_ns as f64 / 1e6
-            ));
-        }
-    }
-
-    // Plots: every panel has data; /plant/state fields have every sample.
-    let plots: BTreeMap<String, &Value> = shown["plots"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .map(|p| {
-            (
-                p["panel"].as_str().unwrap_or_default().to_string(),
-                &p["series"],
-            )
-        })
-        .collect();
-    let states = in_file.get("/plant/state").map_or(0, |s| s.1);
-    let mut panels_with_data = BTreeMap::new();
-    for (panel, label, path) in layout_plot_series() {
-        let Some(series) = plots.get(&panel) else {
-            fail(format!(
-                "Plot panel {panel} of the layout is not on the page"
-            ));
-            continue;
-        };
-        let points = series[&label]["points"].as_u64().unwrap_or(0);
-        let finite = series[&label]["finite"].as_u64().unwrap_or(0);
-        *panels_with_data.entry(panel.clone()).or_insert(0) += finite;
-        let simple_state_field = path
-            .strip_prefix("/plant/state.")
-            .is_some_and(|field| field.chars().all(|c| c.is_alphanumeric() || c == '_'));
-        if simple_state_field && (points != states || finite != states) {
-            fail(format!(
-                "{panel} '{label}' ({path}) plots {points} points ({finite} finite), the file has {states} state samples"
-            ));
-        }
-    }
-    for (panel, finite) in panels_with_data {
-        if finite < 2 {
-            fail(format!("{panel} shows no data ({finite} finite points)"));
-        }
-    }
-
-    for key in ["threeDErrorsAtOpen", "threeDErrorsMidRun"] {
-        if !shown[key].as_array().is_some_and(Vec::is_empty) {
-            fail(format!("the 3D panel lists errors ({key}): {}", shown[key]));
-        }
-    }
-    failures
-}
-
 #[test]
 fn the_demo_recordings_show_every_topic_time_and_plot_in_foxglove() {
     require_tools();
-    let dir = temp_dir();
+    let dir = temp_dir("demo");
+    let layout = root().join("docs/foxglove-layout.json");
     let recordings = [
         ("realtime", run_demo(&dir, "realtime")),
         ("lockstep", run_demo(&dir, "lockstep")),
     ];
     let pairs: Vec<(&str, &Path)> = recordings.iter().map(|(n, f)| (*n, f.as_path())).collect();
-    let report = view(&dir, &pairs);
+    let report = view(&dir, &layout, &pairs);
     println!(
         "{}: report {}, screenshots in {}",
         report["viewer"].as_str().unwrap_or("viewer"),
@@ -312,7 +96,7 @@ fn the_demo_recordings_show_every_topic_time_and_plot_in_foxglove() {
             shown["problems"]["badge"],
             shown["viewSeconds"]
         );
-        failures.extend(check_recording(name, shown, &file_facts(file)));
+        failures.extend(check_recording(name, shown, &file_facts(file), &layout));
     }
     assert!(
         failures.is_empty(),

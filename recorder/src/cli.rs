@@ -1,4 +1,4 @@
-//! `minmax-mpc recorder record|inspect|verify`.
+//! `minmax-mpc recorder record|inspect|verify|recover|layout`.
 //!
 //! `record` is what the launcher starts; `inspect` and `verify` are tools
 //! for people and CI. Bad input (a flag value out of range, a bad run id, an
@@ -6,7 +6,9 @@
 //! anything is written; an unwritable output path fails at start, before
 //! any service is opened.
 
+use crate::layout::{layout_text, SceneKind};
 use crate::metadata::{self, SCENARIO_ATTACHMENT, SCENARIO_MEDIA_TYPE};
+use crate::model::RecordingModel;
 use crate::recording::{RecorderClock, Recording, Service};
 use crate::subscribe::{RunError, StopReason, Subscriptions};
 use crate::writer::{RecordingOpenError, RecordingWriter, WriterSettings};
@@ -58,6 +60,13 @@ pub enum RecorderCommand {
         /// The file to write (created or truncated; not the input).
         output: PathBuf,
     },
+    /// Print a Foxglove layout for the model's recordings (JSON, generated
+    /// from the model's description: its frame, scene and plots).
+    Layout {
+        /// The model (default: the binary's first).
+        #[arg(long)]
+        model: Option<String>,
+    },
 }
 
 /// Flags of `recorder record`.
@@ -97,10 +106,20 @@ pub struct RecordArgs {
     pub linger_s: Option<f64>,
 }
 
-/// Runs the `recorder`.
-pub fn run(args: RecorderArgs) -> anyhow::Result<ExitCode> {
+/// Runs the `recorder` for `model`: `scene` says whether its recordings
+/// are the unicycle's (its shipped encoder, schemas and heading cone) or a
+/// described model's (everything from `model`).
+pub fn run_with(
+    args: RecorderArgs,
+    model: &RecordingModel,
+    scene: SceneKind,
+) -> anyhow::Result<ExitCode> {
     match args.command {
-        RecorderCommand::Record(args) => record(args),
+        RecorderCommand::Record(args) => record(args, model, scene),
+        RecorderCommand::Layout { .. } => {
+            print!("{}", layout_text(model, scene));
+            Ok(ExitCode::SUCCESS)
+        }
         RecorderCommand::Inspect { file } => {
             let scan = scan::scan_file(&file)?;
             print!("{}", inspect::report(&file.display().to_string(), &scan));
@@ -132,7 +151,13 @@ fn bad_input(message: impl std::fmt::Display) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::from(BAD_INPUT))
 }
 
-fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
+fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow::Result<ExitCode> {
+    // A description the recorder cannot record fails before any file exists.
+    if scene == SceneKind::Described {
+        if let Err(error) = model.schemas() {
+            return bad_input(error);
+        }
+    }
     args.realtime.apply()?;
     let names = match ServiceNames::new(&args.run_id) {
         Ok(names) => names,
@@ -183,11 +208,25 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
         }
         Err(error) => return Err(error.into()),
     };
-    let mut recording = Recording::start(writer, scenario.params(), clock, scenario.mode)?;
+    let (mut recording, described) = match scene {
+        SceneKind::Unicycle => (
+            Recording::start(writer, scenario.params(), clock, scenario.mode)?,
+            None,
+        ),
+        SceneKind::Described => (
+            Recording::start_model(writer, model, clock, scenario.mode)?,
+            Some(model),
+        ),
+    };
     let started_ns = clock.unix_ns(Instant::now());
     let writer = recording.writer_mut();
-    let mut run_metadata =
-        metadata::run_metadata(&args.run_id, &scenario, &source, args.flush_interval_s);
+    let mut run_metadata = metadata::run_metadata(
+        &args.run_id,
+        &scenario,
+        &source,
+        args.flush_interval_s,
+        described,
+    );
     run_metadata.extend(metadata::segment_metadata(&args.output, segment));
     writer.write_metadata(metadata::RUN_METADATA, run_metadata)?;
     if let Some(text) = &scenario_text {

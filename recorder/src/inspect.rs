@@ -1,14 +1,38 @@
 //! `recorder inspect FILE`: a human-readable account of a recording —
 //! channels with schema names and message counts, duration, metadata,
-//! attachments, and whether the file is complete.
+//! attachments, whether the file is complete, and the model it records
+//! (read from the file's metadata: field names and dimensions are in its
+//! schemas, nothing here assumes the unicycle).
 
+use crate::metadata::{self, RUN_METADATA};
 use crate::scan::Scan;
 use std::fmt::Write;
+
+/// The model of the recording, with its state components (from the
+/// schema of `/plant/state` as the file has it).
+fn model_line(scan: &Scan) -> String {
+    let named = scan
+        .metadata
+        .iter()
+        .find(|(name, _)| name.as_str() == RUN_METADATA)
+        .and_then(|(_, entries)| metadata::model_of(entries).map(str::to_string));
+    let model = named.unwrap_or_else(|| "unicycle (no model key: recorded before models were named)".into());
+    let state = scan
+        .metadata
+        .iter()
+        .find(|(name, _)| name.as_str() == RUN_METADATA)
+        .and_then(|(_, entries)| entries.get("state_components").cloned());
+    match state {
+        Some(components) => format!("{model}; state {components}"),
+        None => model,
+    }
+}
 
 /// The report `recorder inspect` prints for `scan` of `path`.
 pub fn report(path: &str, scan: &Scan) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "file: {path} ({} bytes)", scan.file_bytes);
+    let _ = writeln!(out, "model: {}", model_line(scan));
     if scan.is_complete() {
         let _ = writeln!(
             out,

@@ -9,14 +9,21 @@
 //! attachment ([`metadata`]). [`recording`] ties these together per sample,
 //! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`structure`],
 //! [`inspect`] and [`verify`] read a file back, [`recover`] rebuilds a truncated one; [`read`] gives its samples and commands
-//! back as payloads (for `replay`). See `docs/recording.md`.
+//! back as payloads (for `replay`). A run of any model other than the
+//! unicycle is recorded from its description ([`model`]: field names and
+//! schemas, [`model_records`], [`model_scene`]), and [`layout`] generates
+//! its Foxglove layout. See `docs/recording.md`.
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod clock;
 pub mod foxglove;
 pub mod inspect;
+pub mod layout;
 pub mod metadata;
+pub mod model;
+pub mod model_records;
+pub mod model_scene;
 pub mod read;
 pub mod recording;
 pub mod records;

@@ -7,6 +7,7 @@
 //! was built from. The scenario file itself is attached verbatim, so the run
 //! can be repeated from the recording alone.
 
+use crate::model::RecordingModel;
 use shared::scenario::Scenario;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -31,14 +32,27 @@ fn lowercase_debug(value: impl std::fmt::Debug) -> String {
     format!("{value:?}").to_lowercase()
 }
 
+/// The metadata key that names the recording's model.
+pub const MODEL_KEY: &str = "model";
+
+/// The model a recording's `run` metadata names (`None`: the key is
+/// absent, as in recordings made before models were chosen, which are all
+/// of the unicycle).
+pub fn model_of(run_metadata: &BTreeMap<String, String>) -> Option<&str> {
+    run_metadata.get(MODEL_KEY).map(String::as_str)
+}
+
 /// The `run` metadata entries for `scenario` recorded under `run_id`.
 /// `scenario_source` says where the scenario came from (a path, or that the
-/// defaults were used).
+/// defaults were used). `model`: the described model of the run (its name,
+/// δ and `model.params.*` in place of the unicycle's parameters), `None`
+/// for the unicycle.
 pub fn run_metadata(
     run_id: &str,
     scenario: &Scenario,
     scenario_source: &str,
     flush_interval_s: f64,
+    model: Option<&RecordingModel>,
 ) -> BTreeMap<String, String> {
     let params = scenario.params();
     let mut entries = BTreeMap::new();
@@ -46,6 +60,10 @@ pub fn run_metadata(
         entries.insert(key.to_string(), value);
     };
     put("run_id", run_id.to_string());
+    put(
+        MODEL_KEY,
+        model.map_or_else(|| "unicycle".to_string(), |m| m.name.clone()),
+    );
     put("mode", lowercase_debug(scenario.mode));
     put("policy", lowercase_debug(scenario.policy));
     put("nc", scenario.nc.to_string());
@@ -54,17 +72,36 @@ pub fn run_metadata(
     put("plant", lowercase_debug(scenario.plant));
     put("x0", format!("{:?}", scenario.x0));
     put("t_max_s", scenario.t_max.to_string());
-    put("formulas", params.formulas.to_string());
-    put("delta_s", params.delta.to_string());
-    put(
-        "prediction_horizon_s",
-        params.prediction_horizon.to_string(),
-    );
-    put("d_max", params.d_max.to_string());
-    put("radius", params.radius.to_string());
-    put("eps0", params.eps0.to_string());
-    put("eps1", params.eps1.to_string());
-    put("eps2", params.eps2.to_string());
+    match model {
+        None => {
+            put("formulas", params.formulas.to_string());
+            put("delta_s", params.delta.to_string());
+            put(
+                "prediction_horizon_s",
+                params.prediction_horizon.to_string(),
+            );
+            put("d_max", params.d_max.to_string());
+            put("radius", params.radius.to_string());
+            put("eps0", params.eps0.to_string());
+            put("eps1", params.eps1.to_string());
+            put("eps2", params.eps2.to_string());
+        }
+        Some(model) => {
+            put("delta_s", model.delta_s.to_string());
+            let names = |c: &[shared::describe::Component]| {
+                c.iter()
+                    .map(|c| format!("{} [{}]", c.name, c.unit))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            put("state_components", names(&model.state));
+            put("control_components", names(&model.control));
+            put("disturbance_components", names(&model.disturbance));
+            for (key, value) in &model.params {
+                put(&format!("model.params.{key}"), value.clone());
+            }
+        }
+    }
     put(
         "watchdog_timeout_s",
         scenario.watchdog_timeout_s().to_string(),
@@ -161,8 +198,9 @@ mod tests {
     #[test]
     fn metadata_names_the_run_and_the_build() {
         let scenario = Scenario::default();
-        let entries = run_metadata("r1", &scenario, "defaults", 1.0);
+        let entries = run_metadata("r1", &scenario, "defaults", 1.0, None);
         assert_eq!(entries["run_id"], "r1");
+        assert_eq!(model_of(&entries), Some("unicycle"));
         let policy = format!("{:?}", scenario.policy).to_lowercase();
         assert!(policy == "kaux" || policy == "mpc");
         assert_eq!(entries["policy"], policy);
@@ -170,5 +208,17 @@ mod tests {
         assert_eq!(entries["delta_s"], scenario.params().delta.to_string());
         assert!(!entries["git_revision"].is_empty());
         assert_eq!(entries["project_version"], PROJECT_VERSION);
+    }
+
+    #[test]
+    fn a_described_models_metadata_names_it_and_its_parameters() {
+        let mut model = crate::model::tests::two_state();
+        model.params.insert("mass".into(), "2.5".into());
+        let entries = run_metadata("r2", &Scenario::default(), "defaults", 1.0, Some(&model));
+        assert_eq!(model_of(&entries), Some("cart"));
+        assert_eq!(entries["model.params.mass"], "2.5");
+        assert_eq!(entries["delta_s"], "0.05");
+        assert_eq!(entries["state_components"], "p [m], v [m/s]");
+        assert!(!entries.contains_key("radius"), "no unicycle parameter");
     }
 }

@@ -129,6 +129,14 @@ struct NonFiniteItem {
     status: String,
 }
 
+impl RecordedRun {
+    /// The model the recording names in its metadata; a recording made
+    /// before models were named is the unicycle's.
+    pub fn model(&self) -> &str {
+        crate::metadata::model_of(&self.run_metadata).unwrap_or("unicycle")
+    }
+}
+
 /// Rebuilds a [`StateSample`] from its `/plant/state` JSON.
 pub fn parse_state(json: &[u8]) -> Result<StateSample, String> {
     let fields: StateFields = serde_json::from_slice(json).map_err(|e| e.to_string())?;

@@ -19,6 +19,9 @@
 pub use crate::clock::RecorderClock;
 use crate::clock::{Stamp, TimeBase};
 use crate::foxglove::{Log, LogLevel, Time};
+use crate::model::{ModelError, RecordingModel};
+use crate::model_records::ModelRecords;
+use crate::model_scene::ModelScene;
 use crate::records::{self, DecodeError};
 use crate::scene::{write_json, SceneBuilder};
 use crate::topics::Topic;
@@ -97,10 +100,20 @@ enum HeldBack {
     },
 }
 
+/// How samples become messages: the unicycle's shipped encoder and scene
+/// (its recordings are pinned by golden files), or a described model's.
+enum Encoder {
+    Unicycle(SceneBuilder),
+    Model {
+        records: ModelRecords,
+        scene: ModelScene,
+    },
+}
+
 /// A run being recorded.
 pub struct Recording {
     writer: RecordingWriter,
-    scene: SceneBuilder,
+    encoder: Encoder,
     clock: RecorderClock,
     json: Vec<u8>,
     derived: Vec<u8>,
@@ -127,9 +140,49 @@ impl Recording {
         clock: RecorderClock,
         mode: ClockMode,
     ) -> Result<Self, RecordingWriteError> {
-        Ok(Self {
+        Ok(Self::with_encoder(
             writer,
-            scene: SceneBuilder::new(params, PREDICTION_CAPACITY),
+            Encoder::Unicycle(SceneBuilder::new(params, PREDICTION_CAPACITY)),
+            params.delta,
+            clock,
+            mode,
+        ))
+    }
+
+    /// Starts a recording of a described model's run: its schemas (checked
+    /// here: a component that cannot be a field is an error naming it),
+    /// field names and scene; no `/scene/cone`.
+    pub fn start_model(
+        mut writer: RecordingWriter,
+        model: &RecordingModel,
+        clock: RecorderClock,
+        mode: ClockMode,
+    ) -> Result<Self, ModelError> {
+        let schemas = model.schemas()?;
+        writer.use_schemas(&schemas.by_topic(), &[Topic::Cone]);
+        let encoder = Encoder::Model {
+            records: ModelRecords::new(model),
+            scene: ModelScene::new(&model.drawing, PREDICTION_CAPACITY),
+        };
+        Ok(Self::with_encoder(
+            writer,
+            encoder,
+            model.delta_s,
+            clock,
+            mode,
+        ))
+    }
+
+    fn with_encoder(
+        writer: RecordingWriter,
+        encoder: Encoder,
+        delta_s: f64,
+        clock: RecorderClock,
+        mode: ClockMode,
+    ) -> Self {
+        Self {
+            writer,
+            encoder,
             clock,
             json: Vec::with_capacity(4096),
             derived: Vec::with_capacity(4096),
@@ -137,17 +190,17 @@ impl Recording {
             counts: [ServiceCounts::default(); 5],
             sample_times: Box::new([(u64::MAX, f64::NAN); SAMPLE_TIMES]),
             value_at_start: None,
-            delta_s: params.delta,
+            delta_s,
             events_written: 0,
             logs_written: 0,
-            times: TimeBase::new(mode, params.delta),
+            times: TimeBase::new(mode, delta_s),
             held_back: Vec::new(),
             static_written: false,
             last_stamps: [Stamp {
                 log_ns: 0,
                 publish_ns: 0,
             }; Topic::ALL.len()],
-        })
+        }
     }
 
     /// Whether `log_time` follows the plant clock (a lockstep run).
@@ -254,8 +307,14 @@ impl Recording {
     ) -> Result<(), RecordingWriteError> {
         let received_ns = self.clock.unix_ns(received);
         let first = self.received(Service::State, sample.sequence);
-        let [x, y, theta] = match records::state_json(sample, &mut self.json) {
-            Ok(state) => state,
+        let decoded = match &self.encoder {
+            Encoder::Unicycle(_) => records::state_json(sample, &mut self.json).map(Some),
+            Encoder::Model { records, .. } => {
+                records.state_json(sample, &mut self.json).map(|_| None)
+            }
+        };
+        let unicycle_pose = match decoded {
+            Ok(pose) => pose,
             Err(error) => {
                 return self.rejected(Service::State, sample.sequence, &error, received_ns)
             }
@@ -266,18 +325,30 @@ impl Recording {
         let seq = sample.sequence;
         let time = Time::from_ns(stamp.log_ns);
         // The frames first: every scene entity refers to them.
-        let _ = self
-            .scene
-            .write_transform(time, x, y, theta, &mut self.derived);
+        let _ = match &self.encoder {
+            Encoder::Unicycle(scene) => {
+                // Always `Some` for the unicycle's encoder.
+                let [x, y, theta] = unicycle_pose.unwrap_or_default();
+                scene.write_transform(time, x, y, theta, &mut self.derived)
+            }
+            Encoder::Model { scene, .. } => {
+                scene.write_transform(time, sample.state(), &mut self.derived)
+            }
+        };
         self.put(Topic::Transform, seq, stamp, true)?;
         if !self.static_written {
-            let _ = self.scene.write_static(time, &mut self.derived);
+            let _ = match &self.encoder {
+                Encoder::Unicycle(scene) => scene.write_static(time, &mut self.derived),
+                Encoder::Model { scene, .. } => scene.write_static(time, &mut self.derived),
+            };
             self.put(Topic::StaticScene, 0, stamp, true)?;
             self.static_written = true;
         }
         self.put(Topic::State, seq, stamp, false)?;
-        let _ = self.scene.write_cone(time, x, y, &mut self.derived);
-        self.put(Topic::Cone, seq, stamp, true)?;
+        if let (Encoder::Unicycle(scene), Some([x, y, _])) = (&mut self.encoder, unicycle_pose) {
+            let _ = scene.write_cone(time, x, y, &mut self.derived);
+            self.put(Topic::Cone, seq, stamp, true)?;
+        }
         self.release_held_back()?;
         if first && sample.sequence > 0 {
             let text = format!(
@@ -307,7 +378,15 @@ impl Recording {
         } else {
             command.answers_sequence as f64 * self.delta_s
         };
-        if let Err(error) = records::command_json(command, Some(answered_time), &mut self.json) {
+        let encoded = match &self.encoder {
+            Encoder::Unicycle(_) => {
+                records::command_json(command, Some(answered_time), &mut self.json)
+            }
+            Encoder::Model { records, .. } => {
+                records.command_json(command, Some(answered_time), &mut self.json)
+            }
+        };
+        if let Err(error) = encoded {
             return self.rejected(Service::Command, seq, &error, received_ns);
         }
         let stamp = self.times.sample(answered_time, received_ns);
@@ -327,22 +406,34 @@ impl Recording {
         if self.value_at_start.is_none() && diagnostics.value.is_finite() {
             self.value_at_start = Some(diagnostics.value);
         }
-        if let Err(error) =
-            records::diagnostics_json(diagnostics, self.value_at_start, &mut self.json)
-        {
+        let encoded = match &self.encoder {
+            Encoder::Unicycle(_) => {
+                records::diagnostics_json(diagnostics, self.value_at_start, &mut self.json)
+            }
+            Encoder::Model { records, .. } => {
+                records.diagnostics_json(diagnostics, self.value_at_start, &mut self.json)
+            }
+        };
+        if let Err(error) = encoded {
             return self.rejected(Service::Diagnostics, seq, &error, received_ns);
         }
         let stamp = self.times.sample(diagnostics.time_s, received_ns);
         self.put(Topic::Diagnostics, seq, stamp, false)?;
-        let points = (0..diagnostics.prediction_len as usize)
-            .map_while(|i| diagnostics.predicted_state(i))
-            .filter_map(|state| match *state {
-                [x, y, ..] => Some((x, y)),
-                _ => None,
-            });
-        let _ = self
-            .scene
-            .write_prediction(Time::from_ns(stamp.log_ns), points, &mut self.derived);
+        let time = Time::from_ns(stamp.log_ns);
+        let _ = match &mut self.encoder {
+            Encoder::Unicycle(scene) => {
+                let points = (0..diagnostics.prediction_len as usize)
+                    .map_while(|i| diagnostics.predicted_state(i))
+                    .filter_map(|state| match *state {
+                        [x, y, ..] => Some((x, y)),
+                        _ => None,
+                    });
+                scene.write_prediction(time, points, &mut self.derived)
+            }
+            Encoder::Model { scene, .. } => {
+                scene.write_prediction(time, diagnostics, &mut self.derived)
+            }
+        };
         self.put(Topic::Prediction, seq, stamp, true)?;
         self.release_held_back()
     }
@@ -355,7 +446,11 @@ impl Recording {
     ) -> Result<(), RecordingWriteError> {
         let received_ns = self.clock.unix_ns(received);
         self.received(Service::GroundTruth, truth.sequence);
-        if let Err(error) = records::ground_truth_json(truth, &mut self.json) {
+        let encoded = match &self.encoder {
+            Encoder::Unicycle(_) => records::ground_truth_json(truth, &mut self.json),
+            Encoder::Model { records, .. } => records.ground_truth_json(truth, &mut self.json),
+        };
+        if let Err(error) = encoded {
             return self.rejected(Service::GroundTruth, truth.sequence, &error, received_ns);
         }
         let stamp = self.times.sample(truth.time_s, received_ns);

@@ -51,6 +51,28 @@ pub enum DecodeError {
     /// The state is not the unicycle's `[x, y, θ]`.
     #[error("state_dim = {0}, expected 3 ([x, y, theta])")]
     NotUnicycle(u32),
+    /// A dimension is not the recorded model's.
+    #[error("{field} = {value}, expected {expected} (model '{model}')")]
+    NotTheModel {
+        /// The field (`state_dim`).
+        field: &'static str,
+        /// Its value.
+        value: u32,
+        /// The model's dimension.
+        expected: usize,
+        /// The model's name.
+        model: String,
+    },
+    /// A state component of a described model is NaN or infinite.
+    #[error("{field} = {value} is not finite (state component {index})")]
+    NotFiniteComponent {
+        /// The component's name.
+        field: String,
+        /// Its index in the state.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
     /// A state component is NaN or infinite.
     #[error("state = {0:?} has a non-finite component")]
     NotFiniteState([f64; 3]),
@@ -64,7 +86,7 @@ pub enum DecodeError {
     },
 }
 
-fn check_finite(field: &'static str, value: f64) -> Result<f64, DecodeError> {
+pub(crate) fn check_finite(field: &'static str, value: f64) -> Result<f64, DecodeError> {
     if value.is_finite() {
         Ok(value)
     } else {
@@ -95,12 +117,12 @@ pub fn status_value(status: &str) -> Option<f64> {
 }
 
 /// A scalar that may be non-finite or absent: the finite value, if any.
-fn finite(value: Option<f64>) -> Option<f64> {
+pub(crate) fn finite(value: Option<f64>) -> Option<f64> {
     value.filter(|v| v.is_finite())
 }
 
 /// A number array written with its non-finite items as `0`.
-struct Numbers<'a>(&'a [f64]);
+pub(crate) struct Numbers<'a>(pub(crate) &'a [f64]);
 
 impl Serialize for Numbers<'_> {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
@@ -116,7 +138,7 @@ struct NonFiniteItem {
 }
 
 /// The `{index, status}` of the non-finite items of a number array.
-struct NonFinite<'a>(&'a [f64]);
+pub(crate) struct NonFinite<'a>(pub(crate) &'a [f64]);
 
 impl Serialize for NonFinite<'_> {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
@@ -133,7 +155,7 @@ impl Serialize for NonFinite<'_> {
     }
 }
 
-fn check_dim(field: &'static str, value: u32, max: usize) -> Result<usize, DecodeError> {
+pub(crate) fn check_dim(field: &'static str, value: u32, max: usize) -> Result<usize, DecodeError> {
     if value as usize > max {
         return Err(DecodeError::Dimension { field, value, max });
     }
@@ -266,9 +288,10 @@ struct PoseJson {
     theta: f64,
 }
 
-/// `/controller/diagnostics`.
+/// `/controller/diagnostics`; `P` and `Q` write the predicted states and
+/// their non-finite components (field names from the model).
 #[derive(Serialize)]
-struct DiagnosticsJson<'a> {
+pub(crate) struct DiagnosticsJson<'a, P: Serialize, Q: Serialize> {
     answers_sequence: u64,
     t: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -290,8 +313,8 @@ struct DiagnosticsJson<'a> {
     lambda_intervals: usize,
     lambda_rows: usize,
     lambda_row_len: usize,
-    prediction: PredictionJson<'a>,
-    prediction_nonfinite: PredictionNonFinite<'a>,
+    prediction: P,
+    prediction_nonfinite: Q,
 }
 
 /// The valid predicted states as `{x, y, theta}` objects.
@@ -364,6 +387,31 @@ pub fn diagnostics_json(
     if diagnostics.prediction_len > 0 && state_dim != UNICYCLE_STATE_DIM as usize {
         return Err(DecodeError::NotUnicycle(diagnostics.state_dim));
     }
+    let json = diagnostics_fields(
+        diagnostics,
+        value_at_start,
+        PredictionJson(diagnostics),
+        PredictionNonFinite(diagnostics),
+    )?;
+    write(&json, out);
+    Ok(())
+}
+
+/// The checked fields of a diagnostics sample, with `prediction` and
+/// `prediction_nonfinite` as given (the caller checked the state
+/// dimension against its model).
+pub(crate) fn diagnostics_fields<'a, P: Serialize, Q: Serialize>(
+    diagnostics: &'a Diagnostics,
+    value_at_start: Option<f64>,
+    prediction: P,
+    prediction_nonfinite: Q,
+) -> Result<DiagnosticsJson<'a, P, Q>, DecodeError> {
+    check_dim(
+        "prediction_len",
+        diagnostics.prediction_len,
+        PREDICTION_CAPACITY,
+    )?;
+    check_dim("state_dim", diagnostics.state_dim, STATE_CAPACITY)?;
     let rows = check_dim("control_dim", diagnostics.control_dim, CONTROL_CAPACITY)?;
     let row_len = check_dim(
         "lambda_row_len",
@@ -382,7 +430,7 @@ pub fn diagnostics_json(
     };
     let lambda = &diagnostics.lambda[..intervals * rows * row_len];
     let (value, value_kaux) = (Some(diagnostics.value), Some(diagnostics.value_kaux));
-    let json = DiagnosticsJson {
+    Ok(DiagnosticsJson {
         answers_sequence: diagnostics.answers_sequence,
         t: check_finite("time_s", diagnostics.time_s)?,
         value: finite(value),
@@ -405,11 +453,9 @@ pub fn diagnostics_json(
         lambda_intervals: intervals,
         lambda_rows: rows,
         lambda_row_len: row_len,
-        prediction: PredictionJson(diagnostics),
-        prediction_nonfinite: PredictionNonFinite(diagnostics),
-    };
-    write(&json, out);
-    Ok(())
+        prediction,
+        prediction_nonfinite,
+    })
 }
 
 /// `/plant/ground_truth`.
@@ -528,7 +574,7 @@ pub fn event_json(event: &Event, out: &mut Vec<u8>) {
 /// Serialises into `out`, replacing its contents. Serialising these types
 /// to a `Vec` cannot fail (no maps with non-string keys, no I/O), so an
 /// error here would be a bug; it leaves `out` as `null`.
-fn write(value: &impl Serialize, out: &mut Vec<u8>) {
+pub(crate) fn write(value: &impl Serialize, out: &mut Vec<u8>) {
     out.clear();
     if serde_json::to_writer(&mut *out, value).is_err() {
         out.clear();

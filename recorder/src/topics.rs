@@ -30,6 +30,9 @@ pub const WORLD_FRAME: &str = "world";
 /// Foxglove frame id of the robot body frame (origin at `(x, y)`, x axis
 /// along the heading `θ`).
 pub const ROBOT_FRAME: &str = "robot";
+/// Foxglove frame id of a described model's configuration frame (where its
+/// drawing's `FrameFromState` puts it; the unicycle's is [`ROBOT_FRAME`]).
+pub const STATE_FRAME: &str = "state";
 
 /// One channel of a recording.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -149,7 +149,14 @@ pub enum RecordingWriteError {
     /// An earlier write failed; nothing was written.
     #[error("the recording failed earlier ({0}); nothing more is written")]
     Failed(String),
+    /// A message for a topic this recording has no channel for (a
+    /// described model has no `/scene/cone`).
+    #[error("the recording has no channel {0}")]
+    NoChannel(&'static str),
 }
+
+/// The channel id of a topic that has no channel.
+const NO_CHANNEL: u16 = u16::MAX;
 
 /// An mcap error with its cause: the crate's I/O error says only "I/O
 /// error from writing", the OS error is its source.
@@ -179,6 +186,8 @@ pub struct RecordingWriter {
     failure: Option<String>,
     /// Channel ids, once registered (with the first message).
     channel_ids: Option<[u16; Topic::ALL.len()]>,
+    /// The schema text of each topic (`None`: no channel for it).
+    schemas: [Option<std::borrow::Cow<'static, str>>; Topic::ALL.len()],
     flush_interval: Duration,
     last_flush: Instant,
     counts: WriteCounts,
@@ -225,6 +234,7 @@ impl RecordingWriter {
             mcap: Some(mcap),
             failure: None,
             channel_ids: None,
+            schemas: Topic::ALL.map(|topic| Some(std::borrow::Cow::Borrowed(topic.schema()))),
             flush_interval: settings.flush_interval(),
             last_flush: Instant::now(),
             counts: WriteCounts::default(),
@@ -237,6 +247,22 @@ impl RecordingWriter {
         &self.path
     }
 
+    /// Sets the channels of a described model before the first message:
+    /// `schemas` replace the shipped (unicycle) schemas of their topics, and
+    /// the `omitted` topics get no channel. Has no effect once a message
+    /// was written (the channels are registered with it).
+    pub fn use_schemas(&mut self, schemas: &[(Topic, String)], omitted: &[Topic]) {
+        if self.channel_ids.is_some() {
+            return;
+        }
+        for (topic, text) in schemas {
+            self.schemas[topic.index()] = Some(std::borrow::Cow::Owned(text.clone()));
+        }
+        for topic in omitted {
+            self.schemas[topic.index()] = None;
+        }
+    }
+
     /// Registers every channel with its schema (in the chunk that the
     /// first message opens), so each one is in the file even if no message
     /// ever arrives on it.
@@ -244,15 +270,16 @@ impl RecordingWriter {
         if let Some(ids) = self.channel_ids {
             return Ok(ids);
         }
+        let schemas = std::mem::replace(&mut self.schemas, Topic::ALL.map(|_| None));
         let ids = self.attempt(|mcap| {
-            let mut ids = [0u16; Topic::ALL.len()];
+            let mut ids = [NO_CHANNEL; Topic::ALL.len()];
             let no_metadata = BTreeMap::new();
             for topic in Topic::ALL {
-                let schema_id = mcap.add_schema(
-                    topic.schema_name(),
-                    SCHEMA_ENCODING,
-                    topic.schema().as_bytes(),
-                )?;
+                let Some(schema) = &schemas[topic.index()] else {
+                    continue;
+                };
+                let schema_id =
+                    mcap.add_schema(topic.schema_name(), SCHEMA_ENCODING, schema.as_bytes())?;
                 ids[topic.index()] =
                     mcap.add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
             }
@@ -311,6 +338,9 @@ impl RecordingWriter {
         data: &[u8],
     ) -> Result<(), RecordingWriteError> {
         let channel_id = self.channel_ids()?[topic.index()];
+        if channel_id == NO_CHANNEL {
+            return Err(RecordingWriteError::NoChannel(topic.name()));
+        }
         let header = MessageHeader {
             channel_id,
             // MCAP sequence numbers are 32 bits; `verify` compares them

@@ -10,6 +10,8 @@
 //! * [`integrate`]: a generic RK4 one-interval step for any model;
 //! * [`unicycle`]: the worked example of Section VI, as printed and as
 //!   corrected (see `docs/paper-deviations.md`);
+//! * [`describe`]: a system's component names and units and how it is
+//!   drawn, as plain data (what the recorder needs of a model);
 //! * [`disturbance`]: the disturbance signals a simulated plant applies;
 //! * [`angle`]: wrapping helpers, because every heading is kept in `[−π, π)`.
 //!
@@ -19,6 +21,7 @@
 
 pub mod angle;
 pub mod contract;
+pub mod describe;
 pub mod disturbance;
 pub mod integrate;
 pub mod model;

@@ -137,18 +137,11 @@ impl System<3, 2, 1> for UnicycleSystem {
                 },
             ],
             plots: vec![
-                vec![
-                    "/plant/state.x".into(),
-                    "/plant/state.y".into(),
-                    "/plant/state.theta".into(),
-                ],
+                vec!["/plant/state.x".into(), "/plant/state.y".into()],
+                vec!["/plant/state.theta".into()],
                 vec![
                     "/controller/command.u1".into(),
                     "/controller/command.u2".into(),
-                ],
-                vec![
-                    "/controller/diagnostics.value".into(),
-                    "/controller/diagnostics.value_kaux".into(),
                 ],
             ],
         }

@@ -146,10 +146,6 @@ impl System<2, 1, 1> for DoubleIntegratorSystem {
                     "/controller/command.u".into(),
                     "/plant/ground_truth.d".into(),
                 ],
-                vec![
-                    "/controller/diagnostics.value".into(),
-                    "/controller/diagnostics.value_kaux".into(),
-                ],
             ],
         }
     }
