@@ -60,7 +60,9 @@ pub fn closed_loop() -> (
             diag.policy = 1;
         }
         diagnostics.push(diag);
-        commands.push(Command::apply(k, &step.u).expect("command"));
+        let mut command = Command::apply(k, &step.u).expect("command");
+        command.command_sequence = k;
+        commands.push(command);
         truths.push(
             GroundTruth::new(k, step.t_s, &step.d_all, &step.u, step.running_cost)
                 .expect("truth"),
