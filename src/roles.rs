@@ -188,11 +188,9 @@ where
 {
     match role {
         Role::Sim(args) => sim::run_for(system, args, None),
-        Role::Recorder(args) => crate::system::recording::run(
-            system,
-            args,
-            recorder::layout::SceneKind::Described,
-        ),
+        Role::Recorder(args) => {
+            crate::system::recording::run(system, args, recorder::layout::SceneKind::Described)
+        }
         _ => Err(exit::bad_input(format!(
             "model '{}': this role is not generic over the model yet (issue 14, step 3)",
             system.name()

@@ -16,7 +16,8 @@ fn model_line(scan: &Scan) -> String {
         .iter()
         .find(|(name, _)| name.as_str() == RUN_METADATA)
         .and_then(|(_, entries)| metadata::model_of(entries).map(str::to_string));
-    let model = named.unwrap_or_else(|| "unicycle (no model key: recorded before models were named)".into());
+    let model = named
+        .unwrap_or_else(|| "unicycle (no model key: recorded before models were named)".into());
     let state = scan
         .metadata
         .iter()

@@ -144,10 +144,7 @@ pub fn layout(model: &RecordingModel, scene: SceneKind) -> Value {
         "World: {} ({}), {}{}worst-case prediction",
         model.name,
         frame,
-        shapes
-            .iter()
-            .map(|s| format!("{s}, "))
-            .collect::<String>(),
+        shapes.iter().map(|s| format!("{s}, ")).collect::<String>(),
         if scene == SceneKind::Unicycle {
             "cone S, "
         } else {

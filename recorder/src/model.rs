@@ -83,7 +83,9 @@ pub enum ModelError {
         capacity: usize,
     },
     /// The drawing's frame names a state component that does not exist.
-    #[error("model '{model}': drawing.frame.{axis} = {index}, but the state has {count} components")]
+    #[error(
+        "model '{model}': drawing.frame.{axis} = {index}, but the state has {count} components"
+    )]
     FrameIndex {
         /// The model.
         model: String,
@@ -447,9 +449,8 @@ pub(crate) mod tests {
                 ["enum"],
             json!(["p", "v"])
         );
-        let required: Value = serde_json::from_str::<Value>(&schemas.state).expect("JSON")
-            ["required"]
-            .clone();
+        let required: Value =
+            serde_json::from_str::<Value>(&schemas.state).expect("JSON")["required"].clone();
         assert!(required.as_array().expect("required").contains(&json!("p")));
     }
 
@@ -475,7 +476,11 @@ pub(crate) mod tests {
             (&schemas.ground_truth, Topic::GroundTruth),
             (&schemas.diagnostics, Topic::Diagnostics),
         ] {
-            assert_eq!(properties(generated), properties(topic.schema()), "{topic:?}");
+            assert_eq!(
+                properties(generated),
+                properties(topic.schema()),
+                "{topic:?}"
+            );
         }
     }
 

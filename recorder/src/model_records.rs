@@ -16,8 +16,8 @@ use crate::records::{
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;
 use shared::contract::{
-    command_status, state_flags, Command, Diagnostics, GroundTruth, StateSample,
-    CONTROL_CAPACITY, DISTURBANCE_CAPACITY, STATE_CAPACITY,
+    command_status, state_flags, Command, Diagnostics, GroundTruth, StateSample, CONTROL_CAPACITY,
+    DISTURBANCE_CAPACITY, STATE_CAPACITY,
 };
 
 /// A component field that may be non-finite or absent: its name and the
@@ -54,7 +54,9 @@ pub struct ModelRecords {
 /// [`write`] does.
 fn write_map(
     out: &mut Vec<u8>,
-    body: impl FnOnce(&mut serde_json::ser::Compound<'_, &mut Vec<u8>, serde_json::ser::CompactFormatter>) -> serde_json::Result<()>,
+    body: impl FnOnce(
+        &mut serde_json::ser::Compound<'_, &mut Vec<u8>, serde_json::ser::CompactFormatter>,
+    ) -> serde_json::Result<()>,
 ) {
     out.clear();
     let mut serializer = serde_json::Serializer::new(&mut *out);
@@ -182,8 +184,9 @@ impl ModelRecords {
                 "reason",
                 match command.reason {
                     0 => "",
-                    code => shared::contract::EventCode::from_u32(code)
-                        .map_or("unknown", |c| c.name()),
+                    code => {
+                        shared::contract::EventCode::from_u32(code).map_or("unknown", |c| c.name())
+                    }
                 },
             )?;
             map.serialize_entry("compute_time_ms", &compute_time_ms)
@@ -360,13 +363,21 @@ mod tests {
         let sample = StateSample::new(4, 0.2, &[0.5, -1.25], 0).expect("sample");
         records.state_json(&sample, &mut out).expect("state");
         let json = parse(&out);
-        assert_eq!((json["p"].as_f64(), json["v"].as_f64()), (Some(0.5), Some(-1.25)));
+        assert_eq!(
+            (json["p"].as_f64(), json["v"].as_f64()),
+            (Some(0.5), Some(-1.25))
+        );
         assert_eq!(json["state"], serde_json::json!([0.5, -1.25]));
         conforms(&json, &schemas.state);
 
         let unicycle_sized = StateSample::new(5, 0.25, &[0.0, 0.0, 0.0], 0).expect("sample");
         let error = records.state_json(&unicycle_sized, &mut out).unwrap_err();
-        assert!(error.to_string().contains("state_dim = 3, expected 2 (model 'cart')"), "{error}");
+        assert!(
+            error
+                .to_string()
+                .contains("state_dim = 3, expected 2 (model 'cart')"),
+            "{error}"
+        );
         let bad = StateSample::new(6, 0.3, &[0.0, f64::NAN], 0).expect("sample");
         let error = records.state_json(&bad, &mut out).unwrap_err();
         assert!(error.to_string().starts_with("v = NaN"), "{error}");
@@ -385,7 +396,10 @@ mod tests {
         let truth = GroundTruth::new(4, 0.2, &[-0.1], &[0.75], 0.0).expect("truth");
         records.ground_truth_json(&truth, &mut out).expect("truth");
         let json = parse(&out);
-        assert_eq!((json["w"].as_f64(), json["a_applied"].as_f64()), (Some(-0.1), Some(0.75)));
+        assert_eq!(
+            (json["w"].as_f64(), json["a_applied"].as_f64()),
+            (Some(-0.1), Some(0.75))
+        );
         conforms(&json, &schemas.ground_truth);
 
         let mut diagnostics = Diagnostics::empty(4, 0.2);
@@ -398,7 +412,10 @@ mod tests {
             .diagnostics_json(&diagnostics, None, &mut out)
             .expect("diagnostics");
         let json = parse(&out);
-        assert_eq!(json["prediction"], serde_json::json!([{"p": 1.0, "v": 2.0}, {"p": 3.0, "v": 0.0}]));
+        assert_eq!(
+            json["prediction"],
+            serde_json::json!([{"p": 1.0, "v": 2.0}, {"p": 3.0, "v": 0.0}])
+        );
         assert_eq!(
             json["prediction_nonfinite"],
             serde_json::json!([{"index": 1, "field": "v", "status": "nan"}])

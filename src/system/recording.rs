@@ -60,15 +60,19 @@ where
     let (params, delta) = match parsed {
         None => (S::Params::default(), None),
         Some((path, scenario)) => {
-            let params: S::Params = scenario.model.params.clone().try_into().map_err(
-                |e: toml::de::Error| {
-                    exit::bad_input(format!(
-                        "--scenario {}: model.params: {}",
-                        path.display(),
-                        e.message()
-                    ))
-                },
-            )?;
+            let params: S::Params =
+                scenario
+                    .model
+                    .params
+                    .clone()
+                    .try_into()
+                    .map_err(|e: toml::de::Error| {
+                        exit::bad_input(format!(
+                            "--scenario {}: model.params: {}",
+                            path.display(),
+                            e.message()
+                        ))
+                    })?;
             (params, scenario.delta)
         }
     };
@@ -92,9 +96,7 @@ where
     // The unicycle's recording takes its parameters from the scenario as
     // it always has; its description only gives the layout.
     let scenario = match &args.command {
-        RecorderCommand::Record(record) if scene == SceneKind::Described => {
-            record.scenario.clone()
-        }
+        RecorderCommand::Record(record) if scene == SceneKind::Described => record.scenario.clone(),
         _ => None,
     };
     let (design, params) = design_for(system, scenario.as_deref())?;
@@ -134,7 +136,10 @@ mod tests {
         assert_eq!(model.name, "unicycle");
         let names: Vec<&str> = model.state_names().collect();
         assert_eq!(names, ["x", "y", "theta"]);
-        assert_eq!(model.delta_s, shared::unicycle::UnicycleParams::default().delta);
+        assert_eq!(
+            model.delta_s,
+            shared::unicycle::UnicycleParams::default().delta
+        );
         assert_eq!(model.params["formulas"], "\"corrected\"");
     }
 }

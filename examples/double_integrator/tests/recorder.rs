@@ -51,7 +51,9 @@ fn a_double_integrator_run_is_recorded_with_its_own_fields_and_verifies() {
         let message = message.expect("message");
         first
             .entry(message.channel.topic.clone())
-            .or_insert_with(|| serde_json::from_slice::<serde_json::Value>(&message.data).expect("json"));
+            .or_insert_with(|| {
+                serde_json::from_slice::<serde_json::Value>(&message.data).expect("json")
+            });
     }
     let state = &first["/plant/state"];
     assert_eq!(state["x1"], state["state"][0]);
@@ -59,7 +61,9 @@ fn a_double_integrator_run_is_recorded_with_its_own_fields_and_verifies() {
     assert!(state.get("theta").is_none() && state.get("radius").is_none());
     assert!(first["/controller/command"]["u_status"] == "finite");
     assert!(first["/plant/ground_truth"].get("d_status").is_some());
-    assert!(first["/plant/ground_truth"].get("u_applied_status").is_some());
+    assert!(first["/plant/ground_truth"]
+        .get("u_applied_status")
+        .is_some());
     assert_eq!(first["/tf"]["child_frame_id"], "state");
     assert_eq!(
         first["/tf"]["translation"]["x"], state["x1"],

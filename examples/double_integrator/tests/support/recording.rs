@@ -64,15 +64,12 @@ pub fn closed_loop() -> (
         command.command_sequence = k;
         commands.push(command);
         truths.push(
-            GroundTruth::new(k, step.t_s, &step.d_all, &step.u, step.running_cost)
-                .expect("truth"),
+            GroundTruth::new(k, step.t_s, &step.d_all, &step.u, step.running_cost).expect("truth"),
         );
     }
     let k = trace.steps.len() as u64;
     let flags = state_flags::LOCKSTEP | state_flags::IN_TARGET | state_flags::FINAL;
-    states.push(
-        StateSample::new(k, k as f64 * delta, &trace.x_final, flags).expect("final state"),
-    );
+    states.push(StateSample::new(k, k as f64 * delta, &trace.x_final, flags).expect("final state"));
     (states, commands, truths, diagnostics)
 }
 
@@ -90,7 +87,14 @@ pub fn record_closed_loop(dir: &Path, test: &str) -> PathBuf {
     let diag = Sender::<Diagnostics>::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)
         .expect("diagnostics");
     let mut recorder = Process::new(BIN)
-        .args(["recorder", "record", "--run-id", &run_id, "--linger-s", "0.5"])
+        .args([
+            "recorder",
+            "record",
+            "--run-id",
+            &run_id,
+            "--linger-s",
+            "0.5",
+        ])
         .arg("--output")
         .arg(&file)
         .env("IOX2_LOG_LEVEL", "Error")
@@ -108,14 +112,16 @@ pub fn record_closed_loop(dir: &Path, test: &str) -> PathBuf {
             recorder.try_wait().expect("poll").is_none(),
             "recorder exited early"
         );
-        assert!(start.elapsed() < Duration::from_secs(30), "never subscribed");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "never subscribed"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     let (states, commands, truths, diagnostics) = closed_loop();
     for (k, sample) in states.iter().enumerate() {
         state.send(*sample).expect("send state");
-        if let (Some(d), Some(c), Some(g)) = (diagnostics.get(k), commands.get(k), truths.get(k))
-        {
+        if let (Some(d), Some(c), Some(g)) = (diagnostics.get(k), commands.get(k), truths.get(k)) {
             diag.send(*d).expect("send diagnostics");
             command.send(*c).expect("send command");
             truth.send(*g).expect("send ground truth");
