@@ -151,7 +151,7 @@ fn main() -> anyhow::Result<()> {
     x0.copy_from_slice(&announcement.x0[..3]);
     let scenario = Scenario {
         run_id: args.run_id.clone(),
-        x0,
+        x0: x0.to_vec(),
         disturbance: "none".into(),
         mode: if announcement.lockstep() {
             ClockMode::Lockstep

@@ -21,9 +21,10 @@ mod progress;
 mod recording;
 mod reference;
 
-pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};
+pub use args::{resolve, resolve_for, ModeFlag, PlantFlag, RunArgs};
 
 use crate::exit;
+use crate::system::System;
 use children::ChildProcess;
 use progress::{Progress, WarningSummary};
 use recording::{
@@ -36,6 +37,7 @@ use shared::contract::liveness::Liveness;
 use shared::contract::ports::{create_run_node, port_counts, termination_signal, Termination};
 use shared::contract::stale;
 use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
+use shared::model::{BangBangDesign, State};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -103,9 +105,22 @@ pub struct RunSummary {
     pub kaux_reference: Option<KauxReference>,
 }
 
-/// Runs the demo.
+/// Runs the demo for the unicycle.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let scenario = resolve(&args)?;
+    run_for(&crate::system::unicycle::UnicycleSystem, args)
+}
+
+/// Runs the three processes for `system`: the scenario it writes names the
+/// model (and holds the resolved x0), so each child — this executable again
+/// as `plant`, `controller`, `recorder` — runs the same system.
+pub fn run_for<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: RunArgs,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let (scenario, model) = resolve_for(system, &args)?;
     let names = ServiceNames::new(&scenario.run_id)
         .map_err(|e| exit::bad_input(format!("--run-id: {e}")))?;
     refuse_run_id_in_use(&scenario)?;
@@ -146,8 +161,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         RecorderStart::Late(why) => late_recorder = Some(why),
     }
 
-    let params = scenario.params();
-    let mut progress = Progress::open(&node, &names, params, args.quiet || args.json)?;
+    let delta_s = model.design.sampling_interval();
+    let describe = |x: &[f64]| {
+        let state = State::<N>::from_fn(|i, _| x.get(i).copied().unwrap_or(f64::NAN));
+        system.progress_text(&model.design, &state)
+    };
+    let mut progress = Progress::open(&node, &names, &describe, args.quiet || args.json)?;
     let mut controller = ChildProcess::spawn("controller", &common("controller"))?;
     let mut plant = match scenario.plant {
         PlantSource::Sim => {
@@ -172,7 +191,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             "run {}: the controller plans {:?} mode, δ = {} s, policy {:?}, t-max {} s; waiting for the plant's report",
             scenario.run_id,
             scenario.mode,
-            params.delta,
+            delta_s,
             scenario.policy,
             scenario.t_max
         );
@@ -258,7 +277,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         plant_stats: std::fs::read_to_string(&files.plant_stats)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok()),
-        kaux_reference: kaux_reference(&scenario).unwrap_or_else(|e| {
+        kaux_reference: kaux_reference(&scenario, &model).unwrap_or_else(|e| {
             eprintln!("warning: no k_aux reference: {e:#}");
             None
         }),

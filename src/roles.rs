@@ -7,9 +7,12 @@
 //! system. The model is chosen once per process ([`model_name`]) and the
 //! role then runs monomorphised for it ([`crate::system::RegisteredSystem`]).
 
-use crate::system::{ModelChoiceError, Registry, System};
+use crate::system::resolve::is;
+use crate::system::unicycle::UnicycleSystem;
+use crate::system::{resolve_model, ModelChoiceError, Registry, System};
 use crate::{conformance, exit, experiments, launcher, replay, sim};
 use clap::{Parser, Subcommand};
+use shared::scenario::Scenario;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -159,21 +162,50 @@ pub fn main_with(registry: Registry) -> ExitCode {
     }
 }
 
-/// The unicycle through the code that predates the registry.
-pub(crate) fn run_unicycle_legacy(role: Role) -> anyhow::Result<ExitCode> {
-    match role {
-        Role::Run(args) => launcher::run(args),
-        Role::Sim(args) => sim::run(args),
-        Role::Plant(args) => plant::cli::run(args),
-        Role::Controller(args) => controller::cli::run(args),
-        Role::Recorder(args) => recorder::cli::run(args),
-        Role::Experiments(args) => experiments::run(args),
-        Role::Replay(args) => replay::run(args),
-        Role::Conformance(args) => conformance::run(args),
-    }
+/// The error of a scenario value the model refused, as the roles report
+/// scenario errors: `scenario FILE: KEY = VALUE: REASON`.
+fn refused(path: Option<&Path>, error: &crate::system::ParamInvalid) -> anyhow::Error {
+    let origin = path.map_or_else(|| "<defaults>".to_string(), |p| p.display().to_string());
+    exit::bad_input(format!("scenario {origin}: {error}"))
+}
+
+/// The `plant` process (the simulator) of `system`.
+fn plant_role<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: plant::cli::PlantArgs,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let run =
+        resolve_model(system, &scenario).map_err(|e| refused(args.scenario.as_deref(), &e))?;
+    plant::cli::run_with(args, scenario, run.design, run.x0, run.disturbance)
+}
+
+/// The `controller` process of `system`: it announces the model's x0, δ,
+/// bounds and name (and the model's own fields, `System::announce`).
+fn controller_role<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: controller::cli::ControllerArgs,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
+    let run =
+        resolve_model(system, &scenario).map_err(|e| refused(args.scenario.as_deref(), &e))?;
+    let announcement = crate::system::resolve::announcement(system, &scenario, &run);
+    controller::cli::run_with(args, scenario, run.design, announcement)
 }
 
 /// A role for any registered [`System`], monomorphised for its dimensions.
+///
+/// `run`, `plant` and `controller` are generic; the recorder role is the
+/// recorder's own. `sim` keeps the unicycle's defaults (its start state and
+/// the formulas in the report) for the unicycle; `experiments`, `replay`
+/// and `conformance` are the unicycle's only so far, and another model gets
+/// a bad-input error naming it.
 pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     role: Role,
@@ -181,11 +213,22 @@ pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
+    let unicycle = is::<S, UnicycleSystem>();
     match role {
+        Role::Run(args) => launcher::run_for(system, args),
+        Role::Plant(args) => plant_role(system, args),
+        Role::Controller(args) => controller_role(system, args),
+        Role::Recorder(args) => recorder::cli::run(args),
+        Role::Sim(args) if unicycle => sim::run(args),
         Role::Sim(args) => sim::run_for(system, args, None),
-        _ => Err(exit::bad_input(format!(
-            "model '{}': this role is not generic over the model yet (issue 14, step 3)",
-            system.name()
-        ))),
+        Role::Experiments(args) if unicycle => experiments::run(args),
+        Role::Replay(args) if unicycle => replay::run(args),
+        Role::Conformance(args) if unicycle => conformance::run(args),
+        Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => {
+            Err(exit::bad_input(format!(
+                "model '{}': this role is not generic over the model yet (the unicycle's only)",
+                system.name()
+            )))
+        }
     }
 }

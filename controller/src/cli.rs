@@ -52,15 +52,19 @@ pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
 pub fn run(args: ControllerArgs) -> anyhow::Result<ExitCode> {
     let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
     let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
-    run_with(args, scenario, model)
+    let announcement = ScenarioAnnouncement::from_scenario(&scenario);
+    run_with(args, scenario, model, announcement)
 }
 
 /// Runs the `controller` process for any design, given the process's
-/// scenario (read from `--scenario`) and the design it names.
+/// scenario (read from `--scenario`), the design it names and the
+/// announcement it publishes (the model's x0, δ, bounds and name:
+/// [`ScenarioAnnouncement::for_model`]).
 pub fn run_with<D, const N: usize, const M: usize, const P: usize>(
     args: ControllerArgs,
     mut scenario: Scenario,
     model: D,
+    announcement: ScenarioAnnouncement,
 ) -> anyhow::Result<ExitCode>
 where
     D: crate::solver::SolverModel<N, M, P> + Clone + Send + Sync + 'static,
@@ -82,7 +86,7 @@ where
         policy,
         model,
         Liveness::new(&node, &scenario.run_id),
-        ScenarioAnnouncement::from_scenario(&scenario),
+        announcement,
     );
     controller.run()?;
     Ok(ExitCode::SUCCESS)

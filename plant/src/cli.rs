@@ -6,11 +6,13 @@
 //! by a signal, 4 left X, 2 bad input, 1 failure.
 
 pub use crate::runtime::FINAL_LINGER;
-use crate::runtime::{run_plant, RunOptions};
+use crate::runtime::{run_plant_with, RunOptions};
 use crate::simulator::Simulator;
 use anyhow::Context;
 use clap::Args;
 use shared::contract::ServiceNames;
+use shared::disturbance::DisturbanceSpec;
+use shared::model::{BangBangDesign, State};
 use shared::scenario::{BadInput, ClockMode, Scenario};
 use shared::unicycle::Unicycle;
 use std::path::PathBuf;
@@ -51,26 +53,50 @@ fn parse_mode(text: &str) -> Result<ClockMode, String> {
     }
 }
 
-/// Runs the `plant` process.
+/// Runs the `plant` process for the unicycle (the scenario's `formulas`
+/// and `delta`; the binary's roles go through [`run_with`]).
 pub fn run(args: PlantArgs) -> anyhow::Result<ExitCode> {
-    args.realtime.apply()?;
-    let mut scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
-    if let Some(mode) = args.mode {
-        scenario.mode = mode;
-    }
+    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
     let model = Unicycle::new(scenario.params()).map_err(|e| BadInput(e.to_string()))?;
     let disturbance = scenario
         .disturbance_spec()
         .map_err(|e| BadInput(e.to_string()))?;
+    let x0 = State::<3>::from(scenario.unicycle_x0());
+    run_with(args, scenario, model, x0, disturbance)
+}
+
+/// Runs the `plant` process (the simulator) for any design, given the
+/// process's scenario (read from `--scenario`, checked by the model), the
+/// design it names, the start state and the disturbance: the simulator of
+/// `model` from `x0` (as given, normalised by the model before the
+/// simulator normalises it too, as `sim` does, so both start from the same
+/// bits) under `disturbance`, on the runtime in the scenario's (or
+/// `--mode`'s) clock mode. The handshake reports `x0` as given.
+pub fn run_with<Mo, const N: usize, const M: usize, const P: usize>(
+    args: PlantArgs,
+    mut scenario: Scenario,
+    model: Mo,
+    x0: State<N>,
+    disturbance: DisturbanceSpec,
+) -> anyhow::Result<ExitCode>
+where
+    Mo: BangBangDesign<N, M, P> + Clone,
+{
+    args.realtime.apply()?;
+    if let Some(mode) = args.mode {
+        scenario.mode = mode;
+    }
     ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
-    let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
+    scenario.x0 = x0.as_slice().to_vec();
     let options = RunOptions {
         raw_latencies: args.stats_raw,
         ignore_target: args.ignore_target,
         linger: FINAL_LINGER,
     };
-    let stats = run_plant(&scenario, Simulator::new(model, disturbance, x0), &options)
-        .context("running the plant")?;
+    let start = model.normalize_state(&x0);
+    let simulator = Simulator::<Mo, N, M, P>::new(model.clone(), disturbance, start);
+    let stats =
+        run_plant_with(&scenario, simulator, model, &options).context("running the plant")?;
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats)?;
         std::fs::write(path, text)

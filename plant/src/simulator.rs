@@ -11,7 +11,7 @@
 use crate::runtime::{DriverContext, DriverTiming, IntervalTruth, Measurement, PlantDriver};
 use shared::disturbance::DisturbanceSpec;
 use shared::model::{BangBangDesign, Control, Disturbance, State};
-use shared::unicycle::{Unicycle, UnicycleControl, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
+use shared::unicycle::{Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 
 /// What one interval did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,26 +111,30 @@ where
     }
 }
 
-impl PlantDriver for Simulator {
+impl<D, const N: usize, const M: usize, const P: usize> PlantDriver<N, M, P>
+    for Simulator<D, N, M, P>
+where
+    D: BangBangDesign<N, M, P>,
+{
     type Error = std::convert::Infallible;
     const TIMING: DriverTiming = DriverTiming::Simulated;
 
-    fn read_state(&mut self, _: &mut DriverContext<'_>) -> Result<Measurement, Self::Error> {
+    fn read_state(&mut self, _: &mut DriverContext<'_>) -> Result<Measurement<N>, Self::Error> {
         Ok(Measurement::Fresh(self.state))
     }
 
     fn apply(
         &mut self,
-        control: &UnicycleControl,
+        control: &Control<M>,
         context: &mut DriverContext<'_>,
-    ) -> Result<Option<IntervalTruth>, Self::Error> {
+    ) -> Result<Option<IntervalTruth<P>>, Self::Error> {
         debug_assert_eq!(
             context.sequence, self.interval,
             "runtime and simulator agree on k"
         );
         let record = self.advance(control);
         Ok(Some(IntervalTruth {
-            disturbance: record.disturbance[0],
+            disturbance: record.disturbance,
             running_cost: record.running_cost,
             stayed_in_state_constraint: record.stayed_in_state_constraint,
         }))

@@ -69,8 +69,8 @@ pub struct PlantStats {
     pub samples: u64,
     /// Plant time of the last sample, seconds.
     pub t_final_s: f64,
-    /// Last sampled state.
-    pub x_final: [f64; 3],
+    /// Last sampled state, one number per state component.
+    pub x_final: Vec<f64>,
     /// `∫ L` over the simulated intervals.
     pub cost: f64,
     /// Samples published later than their instant by more than the

@@ -64,6 +64,12 @@ pub trait Model<const N: usize, const M: usize, const P: usize> {
     fn normalize_state(&self, x: &State<N>) -> State<N> {
         *x
     }
+    /// `x` is canonical already, so [`Model::normalize_state`] need not be
+    /// applied (a plant keeps a measured state's bits as they are when it
+    /// is). The default: always (the identity normalisation).
+    fn is_normalized(&self, _x: &State<N>) -> bool {
+        true
+    }
     /// One interval `[t, t + dt]` with `u` and `d` held constant.
     ///
     /// The default integrates with RK4 ([`crate::integrate::rk4_step`]) using

@@ -11,10 +11,20 @@
 //! names the key and the value of the first out-of-range entry, so a typo in
 //! a TOML file never silently falls back to a default.
 //!
+//! The scenario knows no model: what depends on the model — `x0`'s length
+//! and X0, δ's bound, the disturbance bound, `[model.params]` — is checked
+//! by the system the run names (`minmax_mpc::system::resolve_model` in the
+//! root crate), with errors that name the key and the value the same way.
+//! `validate` checks what holds for every model (finite numbers, ranges of
+//! the run's own settings). The unicycle-only helpers ([`Scenario::params`],
+//! [`Scenario::unicycle_x0`]) serve the unicycle's own tools.
+//!
 //! ```
 //! use shared::scenario::Scenario;
 //! let scenario = Scenario::from_toml_str("run_id = \"r1\"\nx0 = [0.5, 0.0, 1.0]\nmode = \"lockstep\"").unwrap();
 //! assert_eq!(scenario.x0, [0.5, 0.0, 1.0]);
+//! // x0 unset: the model's default start (the model checks length and X0).
+//! assert!(Scenario::from_toml_str("mode = \"lockstep\"").unwrap().x0.is_empty());
 //! assert!(Scenario::from_toml_str("t_max = -1").is_err());
 //! assert!(Scenario::from_toml_str("tmax = 1").is_err());
 //! ```
@@ -91,9 +101,11 @@ pub struct Scenario {
     /// Run id: the service prefix `mmpc/<run_id>/` and the file stem of the
     /// recording. Empty means "let the launcher generate one".
     pub run_id: String,
-    /// Initial state `[x m, y m, θ rad]`, world frame; `‖(x, y)‖ ≤ R`.
-    #[serde(deserialize_with = "three_numbers")]
-    pub x0: [f64; 3],
+    /// Initial state, one number per state component of the model (the
+    /// unicycle: `[x m, y m, θ rad]`, `‖(x, y)‖ ≤ R`); the model checks
+    /// the length and X0. Empty (absent): the model's default start.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub x0: Vec<f64>,
     /// Feedback policy.
     pub policy: ScenarioPolicy,
     /// `N_c`, control horizon in intervals (MPC only), `1..=NC_MAX`.
@@ -193,18 +205,6 @@ impl Serialize for ModelChoice {
     }
 }
 
-/// `x0` as exactly three numbers: serde's `[f64; 3]` would silently drop a
-/// fourth element of a TOML array.
-fn three_numbers<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<[f64; 3], D::Error> {
-    let values = Vec::<f64>::deserialize(deserializer)?;
-    <[f64; 3]>::try_from(values.as_slice()).map_err(|_| {
-        serde::de::Error::custom(format!(
-            "x0 = {values:?}: expected 3 numbers [x, y, theta], got {}",
-            values.len()
-        ))
-    })
-}
-
 /// The demo's start state: on the rim of `X` at `(R, 0)` with `R = 1`,
 /// heading `θ = 0`, i.e. facing straight away from `Θ`. From here the
 /// methods differ: `k_aux` turns on the spot to face `Θ`, drives in, then
@@ -223,7 +223,7 @@ impl Default for Scenario {
     fn default() -> Self {
         Self {
             run_id: String::new(),
-            x0: DEMO_X0,
+            x0: Vec::new(),
             policy: ScenarioPolicy::default(),
             nc: 2,
             adversary: ScenarioAdversary::default(),
@@ -441,13 +441,34 @@ impl Scenario {
         params
     }
 
-    /// The watchdog timeout, seconds: the given one or 2δ.
+    /// The unicycle's watchdog timeout, seconds: the given one or 2δ of
+    /// [`Scenario::params`] (for any model: [`Scenario::watchdog_timeout_s_for`]).
     pub fn watchdog_timeout_s(&self) -> f64 {
-        self.watchdog_timeout.unwrap_or(2.0 * self.params().delta)
+        self.watchdog_timeout_s_for(self.params().delta)
     }
 
-    /// The parsed disturbance (call after [`Scenario::validate`]).
+    /// The watchdog timeout of a model sampling every `delta_s`: the given
+    /// one or `2 delta_s`.
+    pub fn watchdog_timeout_s_for(&self, delta_s: f64) -> f64 {
+        self.watchdog_timeout.unwrap_or(2.0 * delta_s)
+    }
+
+    /// `x0` as the unicycle's three numbers: the scenario's, or
+    /// [`DEMO_X0`] if it gives none (the unicycle-only tools and plants;
+    /// the length was checked by the model when the run was resolved).
+    pub fn unicycle_x0(&self) -> [f64; 3] {
+        <[f64; 3]>::try_from(self.x0.as_slice()).unwrap_or(DEMO_X0)
+    }
+
+    /// The parsed disturbance, checked against the unicycle's `d_max`
+    /// (for any model: [`Scenario::disturbance_spec_within`]).
     pub fn disturbance_spec(&self) -> Result<DisturbanceSpec, ScenarioInvalid> {
+        self.disturbance_spec_within(self.params().d_max)
+    }
+
+    /// The parsed disturbance, checked against the bound `d_max` (a
+    /// constant must lie in `[−d_max, d_max]`).
+    pub fn disturbance_spec_within(&self, d_max: f64) -> Result<DisturbanceSpec, ScenarioInvalid> {
         let invalid = |reason: String| ScenarioInvalid {
             key: "disturbance",
             value: format!("'{}'", self.disturbance),
@@ -457,13 +478,15 @@ impl Scenario {
             .disturbance
             .parse()
             .map_err(|e: crate::disturbance::DisturbanceSpecError| invalid(e.to_string()))?;
-        spec.validate(self.params().d_max)
-            .map_err(|e| invalid(e.to_string()))?;
+        spec.validate(d_max).map_err(|e| invalid(e.to_string()))?;
         Ok(spec)
     }
 
-    /// Checks every value; the error names the first bad key. An empty
-    /// `run_id` is accepted (the launcher fills it in).
+    /// Checks every value that does not depend on the model; the error
+    /// names the first bad key. An empty `run_id` is accepted (the launcher
+    /// fills it in). The model's checks (x0's length and X0, δ's bound,
+    /// the disturbance bound, `[model.params]`) come after, from the
+    /// system the run names.
     pub fn validate(&self) -> Result<(), ScenarioInvalid> {
         if !self.run_id.is_empty() {
             validate_run_id(&self.run_id).map_err(|e| ScenarioInvalid {
@@ -472,31 +495,20 @@ impl Scenario {
                 reason: e.to_string(),
             })?;
         }
-        let params = self.params();
         if let Some(delta) = self.delta {
-            params.validate().map_err(|e| ScenarioInvalid {
-                key: "delta",
-                value: delta.to_string(),
-                reason: e.to_string(),
-            })?;
+            if !(delta.is_finite() && delta > 0.0) {
+                return Err(ScenarioInvalid {
+                    key: "delta",
+                    value: delta.to_string(),
+                    reason: "must be finite and > 0 seconds".to_string(),
+                });
+            }
         }
-        let x0_text = || format!("{:?}", self.x0);
         if let Some(v) = self.x0.iter().find(|v| !v.is_finite()) {
             return Err(ScenarioInvalid {
                 key: "x0",
-                value: x0_text(),
+                value: format!("{:?}", self.x0),
                 reason: format!("{v} is not finite"),
-            });
-        }
-        let radius = self.x0[0].hypot(self.x0[1]);
-        if radius > params.radius {
-            return Err(ScenarioInvalid {
-                key: "x0",
-                value: x0_text(),
-                reason: format!(
-                    "‖(x, y)‖ = {radius} is outside X (radius R = {})",
-                    params.radius
-                ),
             });
         }
         if !(1..=THREADS_MAX).contains(&self.threads) {
@@ -513,7 +525,7 @@ impl Scenario {
                 reason: format!("must be in 1..={NC_MAX}"),
             });
         }
-        self.disturbance_spec()?;
+        self.disturbance_spec_within(f64::INFINITY)?;
         if !(self.t_max.is_finite() && self.t_max > 0.0) {
             return Err(ScenarioInvalid {
                 key: "t_max",
@@ -564,14 +576,14 @@ mod tests {
     #[test]
     fn out_of_range_values_name_key_and_value() {
         let cases = [
-            ("x0 = [2.0, 0.0, 0.0]", "x0"),
             ("x0 = [0.0, 0.0, nan]", "x0"),
             ("nc = 0", "nc"),
             ("nc = 99", "nc"),
             ("t_max = 0.0", "t_max"),
-            ("disturbance = \"const:5\"", "disturbance"),
+            ("disturbance = \"const:inf\"", "disturbance"),
             ("disturbance = \"wind\"", "disturbance"),
             ("delta = -1.0", "delta"),
+            ("delta = nan", "delta"),
             ("watchdog_timeout = 0.0", "watchdog_timeout"),
             ("watchdog_timeout = 100.0", "watchdog_timeout"),
             ("run_id = \"a/b\"", "run_id"),

@@ -102,7 +102,7 @@ pub enum ConformanceError {
 fn scenario(args: &ConformanceArgs, run_id: &str) -> anyhow::Result<Scenario> {
     let scenario = Scenario {
         run_id: run_id.to_string(),
-        x0: START,
+        x0: START.to_vec(),
         mode: args.mode,
         t_max: args.t_max,
         delta: args.delta,

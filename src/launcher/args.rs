@@ -6,9 +6,12 @@
 //! with the same words.
 
 use crate::exit::bad_input;
-use crate::sim::{build_model, parse_disturbance, parse_x0};
+use crate::sim::{parse_disturbance, parse_state};
+use crate::system::resolve::{params_of, smallest, x0_of, ModelRun};
+use crate::system::{ParamInvalid, System};
 use clap::{Args, ValueEnum};
 use controller::policy::{AdversaryKind, PolicyKind};
+use shared::model::Model;
 use shared::scenario::{
     ClockMode, PlantSource, Scenario, ScenarioAdversary, ScenarioPolicy, NC_MAX,
 };
@@ -36,8 +39,9 @@ pub enum PlantFlag {
 /// `--config`, else the scenario defaults.
 #[derive(Debug, Clone, Default, Args)]
 pub struct RunArgs {
-    /// Initial state `x,y,theta` (metres, metres, radians); default 1,0,0
-    /// (on the rim, facing away from Θ).
+    /// Initial state, one number per state component, comma-separated (the
+    /// unicycle: `x,y,theta` in metres, metres, radians; default 1,0,0, on
+    /// the rim, facing away from Θ; another model: its default start).
     #[arg(long, allow_hyphen_values = true)]
     pub x0: Option<String>,
     /// Feedback policy (default mpc).
@@ -107,17 +111,54 @@ pub struct RunArgs {
     pub cpu: Vec<(String, usize)>,
 }
 
-/// Merges defaults, the config file and the flags, and validates the result.
+/// Merges defaults, the config file and the flags for the unicycle, and
+/// validates the result ([`resolve_for`] for any system).
 pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
+    resolve_for(&crate::system::unicycle::UnicycleSystem, args).map(|(scenario, _)| scenario)
+}
+
+/// `--FLAG (or key KEY in --config): KEY = VALUE: REASON` for a value the
+/// model refused (`model.params…`: the config file's table).
+fn model_error(error: &ParamInvalid) -> anyhow::Error {
+    if error.key.starts_with("model.params") {
+        return bad_input(format!("--config: {error}"));
+    }
+    let flag = error.key.replace('_', "-");
+    bad_input(format!(
+        "--{flag} (or key {} in --config): {error}",
+        error.key
+    ))
+}
+
+/// Merges defaults, the config file and the flags, validates the result
+/// and checks it with `system` (its `[model.params]`, δ, x0 and the
+/// disturbance bound). The scenario returned names the model and holds the
+/// resolved x0 and disturbance, so every process started with it runs the
+/// same system from the same start.
+pub fn resolve_for<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: &RunArgs,
+) -> anyhow::Result<(Scenario, ModelRun<S::Design, N>)>
+where
+    S: System<N, M, P>,
+{
+    let mut disturbance_given = args.disturbance.is_some();
     let mut s = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| bad_input(format!("--config {}: {e}", path.display())))?;
-            Scenario::parse_unvalidated(&text, &path.display().to_string())
-                .map_err(|e| bad_input(format!("--config: {e}")))?
+            let scenario = Scenario::parse_unvalidated(&text, &path.display().to_string())
+                .map_err(|e| bad_input(format!("--config: {e}")))?;
+            disturbance_given |= text
+                .parse::<toml::Table>()
+                .is_ok_and(|table| table.contains_key("disturbance"));
+            scenario
         }
         None => Scenario::default(),
     };
+    if !disturbance_given {
+        s.disturbance = system.default_disturbance().to_string();
+    }
     if let Some(formulas) = &args.formulas {
         s.formulas = formulas
             .parse()
@@ -126,14 +167,22 @@ pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
     if args.delta.is_some() {
         s.delta = args.delta;
     }
-    let model = build_model(&s.formulas.to_string(), s.delta)?;
-    let params = *model.params();
+    let params = params_of(system, &s).map_err(|e| model_error(&e))?;
+    let design = system.design(&params, s.delta).map_err(|e| {
+        if e.key == "delta" {
+            bad_input(format!("--delta: {}", e.reason))
+        } else {
+            model_error(&e)
+        }
+    })?;
+    let d_max = smallest(&design.disturbance_max());
     if let Some(x0) = &args.x0 {
-        let x = parse_x0(x0, &params)?;
-        s.x0 = [x[0], x[1], x[2]];
+        let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
+        let x = parse_state::<N>(x0, &names, |x| system.check_x0(&design, x))?;
+        s.x0 = x.as_slice().to_vec();
     }
     if let Some(disturbance) = &args.disturbance {
-        parse_disturbance(disturbance, params.d_max)?;
+        parse_disturbance(disturbance, d_max)?;
         s.disturbance = disturbance.clone();
     }
     if let Some(t_max) = args.t_max {
@@ -197,10 +246,23 @@ pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
         let flag = e.key.replace('_', "-");
         bad_input(format!("--{flag} (or key {} in --config): {e}", e.key))
     })?;
+    let x0 = x0_of(system, &design, &s.x0).map_err(|e| model_error(&e))?;
+    let disturbance = s
+        .disturbance_spec_within(d_max)
+        .map_err(|e| model_error(&ParamInvalid::from(e)))?;
+    s.x0 = x0.as_slice().to_vec();
+    s.model.name = system.name().to_string();
     if s.run_id.is_empty() {
         s.run_id = generated_run_id();
     }
-    Ok(s)
+    Ok((
+        s,
+        ModelRun {
+            design,
+            x0,
+            disturbance,
+        },
+    ))
 }
 
 /// `run-<unix seconds>-<pid>`: unique on one host.

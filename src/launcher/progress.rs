@@ -9,7 +9,6 @@ use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventLevel, PlantReport, ServiceNames, StateSample,
     COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, HANDSHAKE_QOS, STATE_QOS,
 };
-use shared::unicycle::UnicycleParams;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
@@ -80,14 +79,18 @@ fn source_name(source: u32) -> &'static str {
     }
 }
 
+/// The state part of a progress line (the model's
+/// `System::progress_text`).
+pub type DescribeState<'a> = dyn Fn(&[f64]) -> String + 'a;
+
 /// The launcher's view of a run.
-pub struct Progress {
+pub struct Progress<'a> {
     state: Receiver<StateSample>,
     diagnostics: Receiver<Diagnostics>,
     events: Receiver<Event>,
     commands: Receiver<Command>,
     reports: Receiver<PlantReport>,
-    params: UnicycleParams,
+    describe: &'a DescribeState<'a>,
     quiet: bool,
     last_print: Option<Instant>,
     last_printed_sequence: Option<u64>,
@@ -107,12 +110,12 @@ pub struct Progress {
     pub refusal: Option<String>,
 }
 
-impl Progress {
+impl<'a> Progress<'a> {
     /// Subscribes to the run's state, diagnostics and events.
     pub fn open(
         node: &IpcNode,
         names: &ServiceNames,
-        params: UnicycleParams,
+        describe: &'a DescribeState<'a>,
         quiet: bool,
     ) -> Result<Self, PortOpenError> {
         Ok(Self {
@@ -121,7 +124,7 @@ impl Progress {
             events: Receiver::open(node, &names.events, &EVENTS_QOS)?,
             commands: Receiver::open(node, &names.command, &COMMAND_QOS)?,
             reports: Receiver::open(node, &names.plant_report, &HANDSHAKE_QOS)?,
-            params,
+            describe,
             quiet,
             last_print: None,
             last_printed_sequence: None,
@@ -203,10 +206,7 @@ impl Progress {
         let Some(sample) = &self.last_sample else {
             return;
         };
-        let x = sample.state();
-        let (px, py, theta) = (x[0], x[1], x.get(2).copied().unwrap_or(0.0));
-        let radius = px.hypot(py);
-        let distance = (radius - self.params.eps1).max(0.0);
+        let state = (self.describe)(sample.state());
         let (value, solve) = match &self.last_diagnostics {
             Some(d) if d.value.is_finite() => (
                 format!("{:.4}", d.value),
@@ -216,7 +216,7 @@ impl Progress {
             None => ("-".to_string(), "-".to_string()),
         };
         println!(
-            "t = {:7.3} s  k = {:6}  ‖p‖ = {radius:.4} m  dist Θ = {distance:.4} m  θ = {theta:+.4} rad  V = {value}  solve = {solve}",
+            "t = {:7.3} s  k = {:6}  {state}  V = {value}  solve = {solve}",
             sample.time_s, sample.sequence
         );
     }

@@ -7,11 +7,11 @@
 //! run show by how much. It takes a few milliseconds (no solver). Only for
 //! the simulated plant: the disturbance of an external plant is unknown.
 
-use crate::sim::simulate;
+use crate::system::ModelRun;
 use controller::policy::{PolicyConfig, PolicyKind};
+use controller::solver::SolverModel;
 use serde::Serialize;
 use shared::scenario::{PlantSource, Scenario};
-use shared::unicycle::Unicycle;
 
 /// `k_aux`'s closed loop from the run's start.
 #[derive(Debug, Clone, Serialize)]
@@ -24,25 +24,32 @@ pub struct KauxReference {
     pub t_reach_s: Option<f64>,
 }
 
-/// `k_aux` from the scenario's `x0` under its disturbance, up to its
-/// `t_max`; `None` for an external plant.
-pub fn kaux_reference(scenario: &Scenario) -> anyhow::Result<Option<KauxReference>> {
+/// `k_aux` from the run's `x0` under its disturbance, up to the
+/// scenario's `t_max` (the start normalised as the plant's simulator does);
+/// `None` for an external plant.
+pub fn kaux_reference<D, const N: usize, const M: usize, const P: usize>(
+    scenario: &Scenario,
+    run: &ModelRun<D, N>,
+) -> anyhow::Result<Option<KauxReference>>
+where
+    D: SolverModel<N, M, P> + Clone + Send + Sync + 'static,
+{
     if scenario.plant != PlantSource::Sim {
         return Ok(None);
     }
-    let model = Unicycle::new(scenario.params())?;
-    let [x, y, theta] = scenario.x0;
     let config = PolicyConfig {
         kind: PolicyKind::Kaux,
         ..PolicyConfig::default()
     };
-    let report = simulate(
-        model,
-        Unicycle::state(x, y, theta),
+    let report = crate::closed_loop::run_traced_for(
+        run.design.clone(),
+        run.design.normalize_state(&run.x0),
         config,
-        scenario.disturbance_spec()?,
+        run.disturbance,
         scenario.t_max,
-    )?;
+        None,
+    )?
+    .report;
     Ok(Some(KauxReference {
         cost: report.cost,
         reached: report.reached,
@@ -53,14 +60,19 @@ pub fn kaux_reference(scenario: &Scenario) -> anyhow::Result<Option<KauxReferenc
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::system::resolve_model;
+    use crate::system::unicycle::UnicycleSystem;
+
+    fn reference(scenario: &Scenario) -> Option<KauxReference> {
+        let run = resolve_model(&UnicycleSystem, scenario).expect("valid");
+        kaux_reference(scenario, &run).expect("runs")
+    }
 
     #[test]
     fn the_default_demo_costs_k_aux_far_more_than_the_mpc_would() {
         // From (1, 0, 0) facing away from Θ under d = −d_max, k_aux drives
         // for seconds (the MPC's cost there is about 0.21; docs/results).
-        let reference = kaux_reference(&Scenario::default())
-            .expect("runs")
-            .expect("simulated plant");
+        let reference = reference(&Scenario::default()).expect("simulated plant");
         assert!(reference.reached);
         assert!(reference.cost > 10.0, "{reference:?}");
         assert!(
@@ -75,6 +87,6 @@ mod tests {
             plant: PlantSource::External,
             ..Scenario::default()
         };
-        assert!(kaux_reference(&scenario).expect("no error").is_none());
+        assert!(reference(&scenario).is_none());
     }
 }

@@ -28,13 +28,16 @@
 //! ```
 
 pub mod registry;
+pub mod resolve;
 pub mod unicycle;
 
 pub use registry::{ModelChoiceError, RegisteredSystem, Registry};
+pub use resolve::{resolve_model, ModelRun};
 
 use controller::solver::SolverModel;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use shared::contract::ScenarioAnnouncement;
 use shared::model::State;
 use thiserror::Error;
 
@@ -188,5 +191,23 @@ pub trait System<const N: usize, const M: usize, const P: usize>: Send + Sync + 
     /// (`none`, `const:D`, `random:SEED`).
     fn default_disturbance(&self) -> &'static str {
         "none"
+    }
+    /// Fills in the model's own fields of the run's announcement (the
+    /// handshake a plant reads, `docs/plant-contract.md`). The default
+    /// leaves the unicycle's Θ/X fields NaN: a plant of another model
+    /// evaluates Θ and X with its own copy of the model the announcement
+    /// names.
+    fn announce(&self, _design: &Self::Design, _announcement: &mut ScenarioAnnouncement) {}
+    /// The state part of `run`'s progress line. Default: `name = value`
+    /// for every state component.
+    fn progress_text(&self, _design: &Self::Design, x: &State<N>) -> String {
+        self.state_components()
+            .iter()
+            .zip(x.iter())
+            .map(|(component, value)| {
+                format!("{} = {value:+.4} {}", component.name, component.unit)
+            })
+            .collect::<Vec<_>>()
+            .join("  ")
     }
 }

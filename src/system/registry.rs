@@ -105,10 +105,8 @@ impl Registry {
     }
 
     /// Adds the unicycle of Section VI.
-    pub fn with_builtin_unicycle(mut self) -> Self {
-        self.systems
-            .push(Box::new(super::unicycle::BuiltinUnicycle));
-        self
+    pub fn with_builtin_unicycle(self) -> Self {
+        self.register(super::unicycle::UnicycleSystem)
     }
 
     /// Adds `system` (its dimensions are inferred from its `System` impl).

@@ -5,15 +5,11 @@
 //! and as `--formulas` for compatibility; `[model.params] formulas` is the
 //! same key) and `delta`.
 
-use super::{
-    Component, Drawing, FrameFromState, ParamInvalid, RegisteredSystem, Rgba, SceneShape, Shape,
-    System,
-};
-use crate::roles::Role;
+use super::{Component, Drawing, FrameFromState, ParamInvalid, Rgba, SceneShape, Shape, System};
 use serde::{Deserialize, Serialize};
+use shared::contract::ScenarioAnnouncement;
 use shared::model::State;
 use shared::unicycle::{Formulas, ParamsError, Unicycle, UnicycleParams};
-use std::process::ExitCode;
 
 /// The unicycle of Section VI.
 #[derive(Debug, Clone, Copy, Default)]
@@ -156,32 +152,92 @@ impl System<3, 2, 1> for UnicycleSystem {
     fn default_disturbance(&self) -> &'static str {
         shared::scenario::DEMO_DISTURBANCE
     }
+    /// Θ, X and the formulas as the contract's unicycle fields, every
+    /// value from the design's parameters (as
+    /// `ScenarioAnnouncement::from_scenario` has them).
+    fn announce(&self, design: &Unicycle, announcement: &mut ScenarioAnnouncement) {
+        let params = design.params();
+        announcement.target_eps1 = params.eps1;
+        announcement.target_eps2 = params.eps2;
+        announcement.state_radius = params.radius;
+        announcement.d_max = params.d_max;
+        announcement.prediction_horizon_s = params.prediction_horizon;
+        announcement.formulas = match params.formulas {
+            Formulas::Corrected => 0,
+            Formulas::Literal => 1,
+        };
+    }
+    /// `‖p‖`, the distance to Θ and the heading.
+    fn progress_text(&self, design: &Unicycle, x: &State<3>) -> String {
+        let radius = x[0].hypot(x[1]);
+        let distance = (radius - design.params().eps1).max(0.0);
+        format!(
+            "‖p‖ = {radius:.4} m  dist Θ = {distance:.4} m  θ = {:+.4} rad",
+            x[2]
+        )
+    }
 }
 
-/// The unicycle through the code paths that predate the registry (until
-/// every role is generic; then it is registered like any other system).
-pub(super) struct BuiltinUnicycle;
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::resolve::{announcement, resolve_model};
+    use shared::scenario::{ClockMode, Scenario};
 
-impl RegisteredSystem for BuiltinUnicycle {
-    fn name(&self) -> &'static str {
-        UnicycleSystem.name()
+    /// The generic announcement of the unicycle is the one the unicycle's
+    /// own code built, byte for byte (the handshake did not change).
+    #[test]
+    fn the_generic_announcement_of_the_unicycle_is_its_own() {
+        for scenario in [
+            Scenario {
+                run_id: "a".into(),
+                ..Scenario::default()
+            },
+            Scenario {
+                run_id: "b".into(),
+                mode: ClockMode::Lockstep,
+                x0: vec![0.3, -0.2, 2.5],
+                delta: Some(0.02),
+                formulas: Formulas::Literal,
+                watchdog_timeout: Some(0.5),
+                ..Scenario::default()
+            },
+        ] {
+            let run = resolve_model(&UnicycleSystem, &scenario).unwrap();
+            let generic = announcement(&UnicycleSystem, &scenario, &run);
+            assert_eq!(generic, ScenarioAnnouncement::from_scenario(&scenario));
+        }
     }
-    fn summary(&self) -> &'static str {
-        UnicycleSystem.summary()
+
+    #[test]
+    fn unknown_model_params_are_refused_by_name() {
+        let mut scenario = Scenario::default();
+        scenario
+            .model
+            .params
+            .insert("formulaz".into(), toml::Value::String("literal".into()));
+        let error = resolve_model(&UnicycleSystem, &scenario).unwrap_err();
+        assert_eq!(error.key, "model.params");
+        assert!(error.to_string().contains("formulaz"), "{error}");
     }
-    fn dims(&self) -> (usize, usize, usize) {
-        (3, 2, 1)
-    }
-    fn state_components(&self) -> Vec<Component> {
-        UnicycleSystem.state_components().to_vec()
-    }
-    fn control_components(&self) -> Vec<Component> {
-        UnicycleSystem.control_components().to_vec()
-    }
-    fn disturbance_components(&self) -> Vec<Component> {
-        UnicycleSystem.disturbance_components().to_vec()
-    }
-    fn run(&self, role: Role) -> anyhow::Result<ExitCode> {
-        crate::roles::run_unicycle_legacy(role)
+
+    #[test]
+    fn x0_is_checked_by_the_model() {
+        let scenario = |x0: Vec<f64>| Scenario {
+            x0,
+            ..Scenario::default()
+        };
+        let short = resolve_model(&UnicycleSystem, &scenario(vec![0.1, 0.2])).unwrap_err();
+        assert!(
+            short.key == "x0" && short.reason.contains("expected 3"),
+            "{short}"
+        );
+        let outside = resolve_model(&UnicycleSystem, &scenario(vec![2.0, 0.0, 0.0])).unwrap_err();
+        assert!(
+            outside.key == "x0" && outside.to_string().contains("outside X"),
+            "{outside}"
+        );
+        let default = resolve_model(&UnicycleSystem, &Scenario::default()).unwrap();
+        assert_eq!(default.x0.as_slice(), shared::scenario::DEMO_X0);
     }
 }

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod fuzz;
+pub mod lockstep;
 
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
 use shared::contract::{Command, StateSample, COMMAND_QOS, STATE_QOS};

@@ -249,7 +249,7 @@ where
         self.drain(true)?;
         if let Some(last) = self.intake.last() {
             if self.last_answer != Some((last, true)) {
-                let mut stop = Command::stop(last, 2, EventCode::Stopping as u32);
+                let mut stop = Command::stop(last, M, EventCode::Stopping as u32);
                 stop.command_sequence = self.commands_sent;
                 self.ports.command.send(stop)?;
             }
@@ -335,7 +335,7 @@ where
         if let Some(sample) = self.intake.take_pending() {
             let received = pending_at.unwrap_or_else(Instant::now);
             if stopping {
-                let stop = Command::stop(sample.sequence, 2, EventCode::Stopping as u32);
+                let stop = Command::stop(sample.sequence, M, EventCode::Stopping as u32);
                 self.send_command(stop, received)?;
             } else {
                 self.decide(&sample, received)?;
@@ -429,7 +429,7 @@ where
                 sample.sequence
             ),
         );
-        self.send_command(Command::stop(sample.sequence, 2, code as u32), received)
+        self.send_command(Command::stop(sample.sequence, M, code as u32), received)
     }
 
     fn decide(&mut self, sample: &StateSample, received: Instant) -> Result<(), PortIoError> {
@@ -438,7 +438,7 @@ where
             Ok(decision) => {
                 let command = Command::apply(sample.sequence, decision.control.as_slice())
                     .unwrap_or_else(|_| {
-                        Command::stop(sample.sequence, 2, EventCode::PolicyFailed as u32)
+                        Command::stop(sample.sequence, M, EventCode::PolicyFailed as u32)
                     });
                 self.send_command(command, received)?;
                 self.counters.decided += 1;

@@ -41,7 +41,7 @@
 //! ```
 
 use shared::contract::{EventCode, EventLevel};
-use shared::unicycle::{UnicycleControl, UnicycleState};
+use shared::model::{Control, Disturbance, State};
 
 /// When the runtime calls [`PlantDriver::apply`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -60,22 +60,24 @@ pub enum DriverTiming {
 }
 
 /// What one interval did, as only a simulator knows it (published as the
-/// contract's ground truth; a robot returns `None` from `apply`).
+/// contract's ground truth; a robot returns `None` from `apply`). `P` is
+/// the disturbance dimension.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IntervalTruth {
+pub struct IntervalTruth<const P: usize = 1> {
     /// The disturbance `d` held over the interval.
-    pub disturbance: f64,
+    pub disturbance: Disturbance<P>,
     /// `∫ L` over the interval.
     pub running_cost: f64,
     /// `x(s) ∈ X` for the whole interval (not only at its ends).
     pub stayed_in_state_constraint: bool,
 }
 
-/// The outcome of one [`PlantDriver::read_state`].
+/// The outcome of one [`PlantDriver::read_state`] (`N`: the state dimension).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Measurement {
-    /// `x(t_k)`, measured now. θ need not be wrapped (the runtime wraps it).
-    Fresh(UnicycleState),
+pub enum Measurement<const N: usize = 3> {
+    /// `x(t_k)`, measured now. It need not be normalised (the runtime
+    /// applies the model's `normalize_state`, e.g. wraps the unicycle's θ).
+    Fresh(State<N>),
     /// No measurement for this sample (a lost packet, a sensor timeout).
     /// The runtime publishes no sample `k` (the sequence skips it), reports
     /// `measurement_lost` with `reason` and keeps the watchdog running, so
@@ -138,7 +140,9 @@ impl DriverIdentity {
     }
 }
 
-/// A plant's hardware (or simulator) behind the runtime.
+/// A plant's hardware (or simulator) behind the runtime. `N`, `M`, `P`
+/// are the model's state, control and disturbance dimensions (defaults:
+/// the unicycle's).
 ///
 /// The runtime calls, in order: [`on_start`](Self::on_start) once, then per
 /// sample [`read_state`](Self::read_state) and [`apply`](Self::apply) (see
@@ -147,7 +151,7 @@ impl DriverIdentity {
 /// [`stop`](Self::stop), then [`on_shutdown`](Self::on_shutdown). Controls
 /// passed to `apply` have been checked against `U` and through the
 /// watchdog: a driver never sees a rejected, stale or non-finite command.
-pub trait PlantDriver {
+pub trait PlantDriver<const N: usize = 3, const M: usize = 2, const P: usize = 1> {
     /// A failure that ends the run (a closed device, a broken socket). A
     /// lost reading is not an error: return [`Measurement::Lost`].
     type Error: std::error::Error + Send + Sync + 'static;
@@ -161,15 +165,18 @@ pub trait PlantDriver {
     }
 
     /// The state at the current sampling instant `t_k`.
-    fn read_state(&mut self, context: &mut DriverContext<'_>) -> Result<Measurement, Self::Error>;
+    fn read_state(
+        &mut self,
+        context: &mut DriverContext<'_>,
+    ) -> Result<Measurement<N>, Self::Error>;
 
     /// Holds `control` over the current interval (see [`DriverTiming`]).
     /// A simulator returns what the interval did; a robot returns `None`.
     fn apply(
         &mut self,
-        control: &UnicycleControl,
+        control: &Control<M>,
         context: &mut DriverContext<'_>,
-    ) -> Result<Option<IntervalTruth>, Self::Error>;
+    ) -> Result<Option<IntervalTruth<P>>, Self::Error>;
 
     /// Hold `u = 0` from now on. Called on every exit path; must be safe to
     /// call more than once.

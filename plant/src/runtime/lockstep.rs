@@ -14,7 +14,7 @@ use super::realtime::await_answer;
 use super::{Answer, Clock, ContractIo, PlantDriver, Published, RunError, Runtime};
 use crate::watchdog::Held;
 use shared::contract::state_flags;
-use shared::unicycle::UnicycleControl;
+use shared::model::{BangBangDesign, Control};
 use std::time::Duration;
 
 /// How long the plant sleeps waiting for an answer before it refreshes its
@@ -22,8 +22,16 @@ use std::time::Duration;
 pub const RECONNECT_INTERVAL: Duration = Duration::from_millis(100);
 
 /// Runs the lockstep loop until a final sample or a termination signal.
-pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+pub fn run<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
 ) -> Result<(), RunError> {
     loop {
         let k = plant.sequence();
@@ -42,7 +50,7 @@ pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
             // A simulated driver always measures; should one not, the
             // interval is held at zero rather than waited on forever.
             Published::Lost => {
-                plant.end_interval(&UnicycleControl::zeros(), state_flags::WATCHDOG)?;
+                plant.end_interval(&Control::<M>::zeros(), state_flags::WATCHDOG)?;
                 continue;
             }
             Published::Sample => {}
@@ -52,17 +60,25 @@ pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
         };
         let (control, flags) = match held {
             Held::Apply(u) => (u, 0),
-            Held::Stop => (UnicycleControl::zeros(), state_flags::STOPPED),
+            Held::Stop => (Control::<M>::zeros(), state_flags::STOPPED),
         };
         plant.end_interval(&control, flags)?;
     }
 }
 
 /// Waits for the command answering sample `k`; `None` on termination.
-fn wait_for_answer<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+fn wait_for_answer<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
     k: u64,
-) -> Result<Option<Held<2>>, RunError> {
+) -> Result<Option<Held<M>>, RunError> {
     loop {
         let mut received_any = false;
         while let Some(command) = plant.io().receive_command()? {

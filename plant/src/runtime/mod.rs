@@ -29,7 +29,12 @@
 //!   an error), statistics, and the ports stay open for a linger so the
 //!   recorder reads the final sample ([`Runtime::finish`]).
 //!
-//! [`run_plant`] does all of it for a process: scenario, node, ports, mode.
+//! [`run_plant`] does all of it for a process: scenario, node, ports, mode
+//! (the unicycle; [`run_plant_with`] for any model's design).
+//!
+//! The runtime is generic over the model's dimensions (`N`, `M`, `P`,
+//! default the unicycle's) and its design (`Mo`), so a simulated plant of
+//! any registered system runs the same loop, monomorphised.
 //!
 //! ```no_run
 //! use plant::runtime::{run_plant, RunOptions};
@@ -40,7 +45,8 @@
 //!
 //! let scenario = Scenario::for_process(None, "demo-1")?;
 //! let model = Unicycle::new(scenario.params())?;
-//! let x0 = Unicycle::state(scenario.x0[0], scenario.x0[1], scenario.x0[2]);
+//! let [x, y, theta] = scenario.unicycle_x0();
+//! let x0 = Unicycle::state(x, y, theta);
 //! let driver = Simulator::new(model, DisturbanceSpec::None, x0);
 //! let stats = run_plant(&scenario, driver, &RunOptions::default())?;
 //! println!("{:?}", stats.outcome);
@@ -70,10 +76,9 @@ use shared::contract::{
     state_flags, Command, Event, EventCode, EventLevel, EventSource, GroundTruth, PlantReport,
     ServiceNames, StateSample,
 };
-use shared::model::{BangBangDesign, Model};
+use shared::model::{BangBangDesign, Control, State};
 use shared::scenario::{ClockMode, Scenario};
-use shared::unicycle::{Unicycle, UnicycleControl, UnicycleState};
-use std::f64::consts::PI;
+use shared::unicycle::Unicycle;
 use std::time::Duration;
 use thiserror::Error;
 
@@ -94,11 +99,11 @@ pub struct PlantSettings {
 }
 
 impl PlantSettings {
-    /// The settings a scenario implies.
-    pub fn of(scenario: &Scenario) -> Self {
+    /// The settings a scenario implies for a model sampling every `delta_s`.
+    pub fn of(scenario: &Scenario, delta_s: f64) -> Self {
         Self {
-            max_steps: (scenario.t_max / scenario.params().delta).ceil() as u64,
-            watchdog_timeout_s: scenario.watchdog_timeout_s(),
+            max_steps: (scenario.t_max / delta_s).ceil() as u64,
+            watchdog_timeout_s: scenario.watchdog_timeout_s_for(delta_s),
             raw_latencies: false,
             ignore_target: false,
         }
@@ -127,9 +132,9 @@ pub enum RunError {
 
 /// How a sample was answered.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Answer {
+pub enum Answer<const M: usize = 2> {
     /// A valid command or stop command for the sample.
-    Accepted(Held<2>),
+    Accepted(Held<M>),
     /// A command for the sample that the plant rejected (holds zero).
     Rejected,
 }
@@ -145,12 +150,26 @@ pub enum Published {
     Lost,
 }
 
-/// The runtime of one plant run: a driver, the contract I/O, a clock.
-pub struct Runtime<D: PlantDriver, I: ContractIo, C: Clock = WallClock> {
+/// The runtime of one plant run: a driver, the contract I/O, a clock, and
+/// the model's design (Θ, X, U, δ) the run's rules are checked with.
+pub struct Runtime<
+    D,
+    I,
+    C = WallClock,
+    Mo = Unicycle,
+    const N: usize = 3,
+    const M: usize = 2,
+    const P: usize = 1,
+> where
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+{
     driver: D,
     io: I,
     clock: C,
-    model: Unicycle,
+    model: Mo,
     settings: PlantSettings,
     mode: ClockMode,
     stats: PlantStats,
@@ -169,13 +188,19 @@ pub struct Runtime<D: PlantDriver, I: ContractIo, C: Clock = WallClock> {
     scenario: Option<Scenario>,
 }
 
-impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
+impl<D, I, C, Mo, const N: usize, const M: usize, const P: usize> Runtime<D, I, C, Mo, N, M, P>
+where
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+{
     /// A runtime about to start; `Err` if the driver cannot run in `mode`.
     pub fn new(
         driver: D,
         io: I,
         clock: C,
-        model: Unicycle,
+        model: Mo,
         settings: PlantSettings,
         mode: ClockMode,
     ) -> Result<Self, RunError> {
@@ -193,7 +218,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
                 outcome: Outcome::Interrupted,
                 samples: 0,
                 t_final_s: 0.0,
-                x_final: [f64::NAN; 3],
+                x_final: vec![f64::NAN; N],
                 cost: 0.0,
                 overruns: 0,
                 max_lateness_us: 0.0,
@@ -264,7 +289,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
             &identity.name,
             identity.kind,
             self.mode,
-            self.model.params().delta,
+            self.model.sampling_interval(),
             &scenario.x0,
             self.settings.watchdog_timeout_s,
             &disturbance,
@@ -308,7 +333,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
         let mut context = DriverContext {
             sequence,
             time_s,
-            delta_s: self.model.params().delta,
+            delta_s: self.model.sampling_interval(),
             events: &mut sink,
         };
         call(&mut self.driver, &mut context).map_err(|e| RunError::Driver(Box::new(e)))
@@ -327,7 +352,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
 
     /// δ, seconds.
     pub fn delta(&self) -> f64 {
-        self.model.params().delta
+        self.model.sampling_interval()
     }
 
     /// `k` of the current sample.
@@ -337,7 +362,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
 
     /// `t_k = k δ`, seconds (the same product as the simulator's).
     pub fn time_s(&self) -> f64 {
-        self.k as f64 * self.model.params().delta
+        self.k as f64 * self.model.sampling_interval()
     }
 
     /// The clock.
@@ -367,7 +392,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
     }
 
     /// The flags of the current sample, and whether it ends the run.
-    fn current_flags(&self, x: &UnicycleState) -> (u32, Option<Outcome>) {
+    fn current_flags(&self, x: &State<N>) -> (u32, Option<Outcome>) {
         let mut flags = self.previous_interval_flags;
         if self.mode == ClockMode::Lockstep {
             flags |= state_flags::LOCKSTEP;
@@ -409,7 +434,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
                 return Ok(Published::Lost);
             }
         };
-        let x = if (-PI..PI).contains(&x[2]) {
+        let x = if self.model.is_normalized(&x) {
             x
         } else {
             self.model.normalize_state(&x)
@@ -426,16 +451,18 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
             sequence: self.k,
             time_s: self.time_s(),
             state: [0.0; shared::contract::STATE_CAPACITY],
-            state_dim: 3,
+            state_dim: N as u32,
             flags,
             overruns: self.stats.overruns,
         };
-        sample.state[..3].copy_from_slice(x.as_slice());
+        sample.state[..N].copy_from_slice(x.as_slice());
         self.sent_at = self.clock.now();
         self.io.send_state(sample)?;
         self.stats.samples += 1;
         self.stats.t_final_s = sample.time_s;
-        self.stats.x_final = [x[0], x[1], x[2]];
+        // Copied into the vector allocated at the start: no allocation.
+        self.stats.x_final.clear();
+        self.stats.x_final.extend_from_slice(x.as_slice());
         let Some(outcome) = outcome else {
             return Ok(Published::Sample);
         };
@@ -454,9 +481,9 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
     }
 
     /// Checks a received command against `U`; counts and reports rejections.
-    pub fn check(&mut self, command: &Command) -> Answer {
+    pub fn check(&mut self, command: &Command) -> Answer<M> {
         let model = &self.model;
-        match check_command::<2>(command, &model.control_min(), &model.control_max()) {
+        match check_command::<M>(command, &model.control_min(), &model.control_max()) {
             Ok(held) => {
                 if held == Held::Stop {
                     self.stats.stop_commands += 1;
@@ -485,7 +512,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
     }
 
     /// Hands `control` to a wall-clock driver: hold it from now on.
-    pub fn hold_now(&mut self, control: &UnicycleControl) -> Result<(), RunError> {
+    pub fn hold_now(&mut self, control: &Control<M>) -> Result<(), RunError> {
         self.with_driver(|driver, context| driver.apply(control, context))?;
         Ok(())
     }
@@ -496,7 +523,7 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
     /// next sample carries them.
     pub fn end_interval(
         &mut self,
-        control: &UnicycleControl,
+        control: &Control<M>,
         interval_flags: u32,
     ) -> Result<(), RunError> {
         if D::TIMING == DriverTiming::Simulated {
@@ -504,15 +531,17 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
             if let Some(truth) = truth {
                 self.stats.cost += truth.running_cost;
                 self.left_x = !truth.stayed_in_state_constraint;
-                let ground_truth = GroundTruth {
+                let mut ground_truth = GroundTruth {
                     sequence: self.k,
                     time_s: self.time_s(),
-                    disturbance: [truth.disturbance, 0.0, 0.0, 0.0],
-                    disturbance_dim: 1,
-                    control_dim: 2,
-                    control_applied: [control[0], control[1], 0.0, 0.0],
+                    disturbance: [0.0; 4],
+                    disturbance_dim: P as u32,
+                    control_dim: M as u32,
+                    control_applied: [0.0; 4],
                     running_cost: truth.running_cost,
                 };
+                ground_truth.disturbance[..P].copy_from_slice(truth.disturbance.as_slice());
+                ground_truth.control_applied[..M].copy_from_slice(control.as_slice());
                 self.io.send_ground_truth(ground_truth)?;
             }
         }
@@ -611,15 +640,38 @@ impl Default for RunOptions {
     }
 }
 
-/// Runs `driver` as the plant of `scenario`'s run: creates the node
-/// `mmpc/<run_id>/plant`, opens the run's services, runs the scenario's
-/// clock mode on the wall clock and returns the report.
+/// Runs `driver` as the plant of `scenario`'s run of the unicycle: creates
+/// the node `mmpc/<run_id>/plant`, opens the run's services, runs the
+/// scenario's clock mode on the wall clock and returns the report. The
+/// handshake reports the scenario's x0 (the unicycle's default if it gives
+/// none).
 pub fn run_plant<D: PlantDriver>(
     scenario: &Scenario,
     driver: D,
     options: &RunOptions,
 ) -> Result<PlantStats, RunError> {
     let model = Unicycle::new(scenario.params()).map_err(|e| RunError::Driver(Box::new(e)))?;
+    let scenario = Scenario {
+        x0: scenario.unicycle_x0().to_vec(),
+        ..scenario.clone()
+    };
+    run_plant_with(&scenario, driver, model, options)
+}
+
+/// [`run_plant`] for any model: `model` is the design whose Θ, X, U and δ
+/// the run follows, `scenario.x0` the start state the handshake reports
+/// (one number per state component).
+pub fn run_plant_with<D, Mo, const N: usize, const M: usize, const P: usize>(
+    scenario: &Scenario,
+    driver: D,
+    model: Mo,
+    options: &RunOptions,
+) -> Result<PlantStats, RunError>
+where
+    D: PlantDriver<N, M, P>,
+    Mo: BangBangDesign<N, M, P>,
+{
+    let delta = model.sampling_interval();
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| RunError::Driver(Box::new(e)))?;
     let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names)?;
@@ -627,7 +679,7 @@ pub fn run_plant<D: PlantDriver>(
     let settings = PlantSettings {
         raw_latencies: options.raw_latencies,
         ignore_target: options.ignore_target,
-        ..PlantSettings::of(scenario)
+        ..PlantSettings::of(scenario, delta)
     };
     Runtime::new(driver, io, WallClock::new(), model, settings, scenario.mode)?
         .with_scenario(scenario)

@@ -14,7 +14,7 @@ use super::{Answer, Clock, ContractIo, DriverTiming, PlantDriver, Published, Run
 use crate::watchdog::{Held, Hold, Transition, Watchdog};
 use shared::contract::ports::PortIoError;
 use shared::contract::{state_flags, Command, EventCode, EventLevel};
-use shared::unicycle::UnicycleControl;
+use shared::model::{BangBangDesign, Control};
 use std::time::Duration;
 
 /// Lateness, as a fraction of δ, beyond which a sample counts as an overrun.
@@ -29,15 +29,23 @@ pub const FINE_WAIT: Duration = Duration::from_millis(1);
 const OVERRUN_EVENTS_IN_FULL: u64 = 10;
 
 /// Runs the realtime loop until a final sample or a termination signal.
-pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+pub fn run<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
 ) -> Result<(), RunError> {
     if !wait_for_controller(plant) {
         return Ok(());
     }
     let delta = plant.delta();
     let wall_clock = D::TIMING == DriverTiming::WallClock;
-    let mut watchdog = Watchdog::<2>::new(plant.settings().watchdog_timeout_s, delta);
+    let mut watchdog = Watchdog::<M>::new(plant.settings().watchdog_timeout_s, delta);
     let start = plant.clock().now();
     plant.mark_start();
     let instant_of = |k: u64| start + Duration::from_secs_f64(k as f64 * delta);
@@ -109,7 +117,7 @@ pub fn run<D: PlantDriver, I: ContractIo, C: Clock>(
 }
 
 /// The sample flag describing a hold.
-fn flags_of(hold: &Hold<2>) -> u32 {
+fn flags_of<const M: usize>(hold: &Hold<M>) -> u32 {
     match hold {
         Hold::Command(_) => 0,
         Hold::Stopped => state_flags::STOPPED,
@@ -118,24 +126,41 @@ fn flags_of(hold: &Hold<2>) -> u32 {
 }
 
 /// What a wall-clock driver was told to hold within one interval.
-#[derive(Debug, Default)]
-struct IntervalHolds {
+#[derive(Debug)]
+struct IntervalHolds<const M: usize> {
     /// The flags of every hold of the interval, or-ed (`WATCHDOG` if `u = 0`
     /// was held for any part of it for want of a fresh command).
     flags: u32,
     /// The control handed to the driver last.
-    last: UnicycleControl,
+    last: Control<M>,
     /// Something was handed to the driver in this interval.
     any: bool,
 }
 
-impl IntervalHolds {
+impl<const M: usize> Default for IntervalHolds<M> {
+    fn default() -> Self {
+        Self {
+            flags: 0,
+            last: Control::<M>::zeros(),
+            any: false,
+        }
+    }
+}
+
+impl<const M: usize> IntervalHolds<M> {
     /// Asks the watchdog what to hold over interval `k` now and hands it to
     /// the driver (always at the interval start, later only if it changed).
-    fn hold_current<D: PlantDriver, I: ContractIo, C: Clock>(
+    fn hold_current<
+        D: PlantDriver<N, M, P>,
+        I: ContractIo,
+        C: Clock,
+        Mo: BangBangDesign<N, M, P>,
+        const N: usize,
+        const P: usize,
+    >(
         &mut self,
-        plant: &mut Runtime<D, I, C>,
-        watchdog: &mut Watchdog<2>,
+        plant: &mut Runtime<D, I, C, Mo, N, M, P>,
+        watchdog: &mut Watchdog<M>,
         k: u64,
     ) -> Result<(), RunError> {
         let (hold, transition) = watchdog.hold_for(k);
@@ -153,8 +178,16 @@ impl IntervalHolds {
 
 /// Waits (sleeping, not spinning) until a controller has opened the command
 /// service. Returns `false` on a termination signal.
-fn wait_for_controller<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+fn wait_for_controller<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
 ) -> bool {
     if plant.io().controller_connected() {
         return true;
@@ -172,8 +205,16 @@ fn wait_for_controller<D: PlantDriver, I: ContractIo, C: Clock>(
     true
 }
 
-fn note_lateness<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+fn note_lateness<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
     lateness: Duration,
     delta: f64,
 ) {
@@ -199,9 +240,17 @@ fn note_lateness<D: PlantDriver, I: ContractIo, C: Clock>(
 /// Feeds one received command to the watchdog; measures the latency of the
 /// first command answering the current sample `k`. Returns `true` if the
 /// command is now the newest one the watchdog holds.
-fn take_command<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
-    watchdog: &mut Watchdog<2>,
+fn take_command<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
+    watchdog: &mut Watchdog<M>,
     command: &Command,
     k: u64,
     answered: &mut bool,
@@ -228,8 +277,16 @@ fn take_command<D: PlantDriver, I: ContractIo, C: Clock>(
     watchdog.record(j, held)
 }
 
-fn report_transition<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+fn report_transition<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
     transition: Transition,
 ) {
     match transition {
@@ -249,8 +306,16 @@ fn report_transition<D: PlantDriver, I: ContractIo, C: Clock>(
 
 /// After the final sample: waits up to `timeout` for the controller's
 /// answer (a stop command), so the plant's last command is a stop.
-pub(super) fn await_answer<D: PlantDriver, I: ContractIo, C: Clock>(
-    plant: &mut Runtime<D, I, C>,
+pub(super) fn await_answer<
+    D: PlantDriver<N, M, P>,
+    I: ContractIo,
+    C: Clock,
+    Mo: BangBangDesign<N, M, P>,
+    const N: usize,
+    const M: usize,
+    const P: usize,
+>(
+    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
     k: u64,
     timeout: Duration,
 ) -> Result<bool, RunError> {

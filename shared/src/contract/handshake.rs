@@ -46,6 +46,11 @@ pub const MODE_REALTIME: u32 = 0;
 /// `mode` value for lockstep.
 pub const MODE_LOCKSTEP: u32 = 1;
 
+/// The model whose Θ/X rules the announcement's `target_eps1`,
+/// `target_eps2`, `state_radius` and the `LEFT_X` check follow (the
+/// unicycle of Section VI); see [`ScenarioAnnouncement`].
+pub const UNICYCLE_MODEL: &str = "unicycle";
+
 /// Bytes of the run id field.
 pub const RUN_ID_CAPACITY: usize = 64;
 /// Bytes of the short text fields (model, plant name, disturbance).
@@ -107,9 +112,17 @@ pub fn mode_name(mode: u32) -> &'static str {
 /// The run's scenario as the controller plans with it. Type name
 /// `mmpc.Scenario.v1`, 264 bytes, alignment 8.
 ///
-/// Θ for the unicycle: `‖(x, y)‖ ≤ target_eps1 ∧ |wrap(θ)| ≤ target_eps2`
-/// (`wrap` to `[−π, π)`); X: `‖(x, y)‖ ≤ state_radius`; U:
-/// `[control_min, control_max]^control_dim`.
+/// `model` says which rules the model-specific fields follow. For
+/// [`UNICYCLE_MODEL`]: Θ is `‖(x, y)‖ ≤ target_eps1 ∧ |wrap(θ)| ≤
+/// target_eps2` (`wrap` to `[−π, π)`), X is `‖(x, y)‖ ≤ state_radius`, and a
+/// `LEFT_X` claim must be possible under the unicycle's speed bound
+/// ([`ScenarioAnnouncement::left_x_claim_possible`]). For any other model
+/// `target_eps1`, `target_eps2` and `state_radius` are NaN and `formulas`
+/// is 0: a plant evaluates Θ and X with its own copy of the model `model`
+/// names (the built-in simulator does), the controller checks an
+/// `IN_TARGET` claim with its model, and a `LEFT_X` claim is not checked
+/// against a speed bound. U: `[control_min, control_max]^control_dim`
+/// (NaN if the components' bounds differ).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("mmpc.Scenario.v1")]
@@ -156,11 +169,45 @@ pub struct ScenarioAnnouncement {
 }
 
 impl ScenarioAnnouncement {
-    /// The announcement of `scenario` (the unicycle of Section VI).
+    /// The announcement of `scenario` for any model: its name, x0 (the
+    /// resolved one, `facts.x0`) and bounds from `facts`; the unicycle's
+    /// fields (`target_eps1`, `target_eps2`, `state_radius`) are NaN and
+    /// `formulas` 0 (a model with its own rules fills them in).
+    pub fn for_model(scenario: &Scenario, facts: &ModelFacts<'_>) -> Self {
+        let dim = facts.x0.len().min(STATE_CAPACITY);
+        let mut x0 = [0.0; STATE_CAPACITY];
+        x0[..dim].copy_from_slice(&facts.x0[..dim]);
+        let mut announcement = Self {
+            contract_version: CONTRACT_VERSION,
+            mode: mode_value(scenario.mode),
+            delta_s: facts.delta_s,
+            t_max_s: scenario.t_max,
+            watchdog_timeout_s: scenario.watchdog_timeout_s_for(facts.delta_s),
+            state_dim: dim as u32,
+            control_dim: facts.control_dim,
+            x0,
+            target_eps1: f64::NAN,
+            target_eps2: f64::NAN,
+            state_radius: f64::NAN,
+            d_max: facts.d_max,
+            control_min: facts.control_min,
+            control_max: facts.control_max,
+            prediction_horizon_s: facts.prediction_horizon_s,
+            formulas: 0,
+            run_id_len: 0,
+            run_id: [0; RUN_ID_CAPACITY],
+            model: [0; NAME_CAPACITY],
+        };
+        announcement.run_id_len = put_text(&mut announcement.run_id, &scenario.run_id);
+        put_text(&mut announcement.model, facts.name);
+        announcement
+    }
+
+    /// The announcement of `scenario` for the unicycle of Section VI.
     pub fn from_scenario(scenario: &Scenario) -> Self {
         let params = scenario.params();
         let mut x0 = [0.0; STATE_CAPACITY];
-        x0[..3].copy_from_slice(&scenario.x0);
+        x0[..3].copy_from_slice(&scenario.unicycle_x0());
         let mut announcement = Self {
             contract_version: CONTRACT_VERSION,
             mode: mode_value(scenario.mode),
@@ -186,7 +233,7 @@ impl ScenarioAnnouncement {
             model: [0; NAME_CAPACITY],
         };
         announcement.run_id_len = put_text(&mut announcement.run_id, &scenario.run_id);
-        put_text(&mut announcement.model, "unicycle");
+        put_text(&mut announcement.model, UNICYCLE_MODEL);
         announcement
     }
 
@@ -280,7 +327,13 @@ impl ScenarioAnnouncement {
     /// a state that left X (`‖(x, y)‖ > R`) during the interval is at least
     /// `R − v_max δ` from the origin at its end. A state nearer the origin
     /// cannot have left X.
+    ///
+    /// Only for [`UNICYCLE_MODEL`]: another model's claim is always
+    /// possible (the announcement carries no speed bound for it).
     pub fn left_x_claim_possible(&self, state: &[f64]) -> bool {
+        if self.model() != UNICYCLE_MODEL {
+            return true;
+        }
         let [x, y, ..] = state else {
             return false;
         };
@@ -295,6 +348,27 @@ impl ScenarioAnnouncement {
         let expected = sequence as f64 * self.delta_s;
         (time_s - expected).abs() <= TIME_TOLERANCE_S + 1e-9 * expected.abs()
     }
+}
+
+/// What [`ScenarioAnnouncement::for_model`] needs to know of the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelFacts<'a> {
+    /// The registered model's name.
+    pub name: &'a str,
+    /// The run's start state, one number per state component.
+    pub x0: &'a [f64],
+    /// δ, seconds.
+    pub delta_s: f64,
+    /// M.
+    pub control_dim: u32,
+    /// The lower bound of every control component (NaN if they differ).
+    pub control_min: f64,
+    /// The upper bound of every control component (NaN if they differ).
+    pub control_max: f64,
+    /// The disturbance bound (the smallest component bound).
+    pub d_max: f64,
+    /// T_p = N_p δ, seconds.
+    pub prediction_horizon_s: f64,
 }
 
 /// A plant's report and the announcement disagree: the run is refused.
@@ -579,7 +653,7 @@ mod tests {
             plant_kind::SIMULATOR,
             mode,
             announcement.delta_s,
-            &scenario.x0,
+            &scenario.unicycle_x0(),
             scenario.watchdog_timeout_s(),
             "none",
         );
@@ -623,6 +697,38 @@ mod tests {
         let (a, mut r) = pair(ClockMode::Lockstep);
         r.watchdog_timeout_s = 10.0;
         assert_eq!(a.compare(&r), Ok(None));
+    }
+
+    /// The unicycle's speed-bound rule for `LEFT_X` claims is the
+    /// unicycle's only: another model's announcement does not apply it.
+    #[test]
+    fn the_left_x_rule_applies_to_the_unicycle_only() {
+        let (unicycle, _) = pair(ClockMode::Lockstep);
+        assert!(!unicycle.left_x_claim_possible(&[0.0, 0.0, 0.0]));
+        let scenario = Scenario {
+            run_id: "hs".into(),
+            ..Scenario::default()
+        };
+        let other = ScenarioAnnouncement::for_model(
+            &scenario,
+            &ModelFacts {
+                name: "double_integrator",
+                x0: &[-1.5, 0.0],
+                delta_s: 0.05,
+                control_dim: 1,
+                control_min: -1.0,
+                control_max: 1.0,
+                d_max: 0.25,
+                prediction_horizon_s: 3.0,
+            },
+        );
+        assert_eq!(
+            (other.model(), other.state_dim, other.control_dim),
+            ("double_integrator", 2, 1)
+        );
+        assert!(other.target_eps1.is_nan() && other.state_radius.is_nan());
+        assert_eq!(other.watchdog_timeout_s, 0.1);
+        assert!(other.left_x_claim_possible(&[0.0, 0.0]));
     }
 
     #[test]

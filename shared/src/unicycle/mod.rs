@@ -207,6 +207,9 @@ impl Model<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
     fn normalize_state(&self, x: &State<STATE_DIM>) -> State<STATE_DIM> {
         SVector::from([x[0], x[1], wrap_to_pi(x[2])])
     }
+    fn is_normalized(&self, x: &State<STATE_DIM>) -> bool {
+        (-PI..PI).contains(&x[2])
+    }
     fn step(
         &self,
         x: &State<STATE_DIM>,

@@ -1,0 +1,178 @@
+//! The model's part of a scenario: what the scenario alone cannot check.
+//!
+//! A [`Scenario`] knows no model (it lives in `shared`, the contract), so
+//! it checks only what holds for every model. The rest depends on the
+//! system the run names and is checked here, once per process, with errors
+//! that name the key and the value like the scenario's own: the
+//! `[model.params]` table (unknown keys and bad values, by the system's
+//! parameter type and [`System::design`]), δ against the model's bound,
+//! x0's length and X0 ([`System::check_x0`]), and the disturbance against
+//! the model's `d_max`. Every role of a run resolves the same scenario file
+//! the same way, so plant, controller and launcher agree on the design.
+
+use super::{ParamInvalid, System};
+use shared::contract::handshake::ModelFacts;
+use shared::contract::ScenarioAnnouncement;
+use shared::disturbance::DisturbanceSpec;
+use shared::model::{BangBangDesign, Model, State};
+use shared::scenario::{Scenario, ScenarioInvalid};
+use shared::unicycle::Formulas;
+
+/// A scenario's model, checked: the design, the start state and the
+/// disturbance the simulated plant applies.
+#[derive(Debug, Clone)]
+pub struct ModelRun<D, const N: usize> {
+    /// The design built from `[model.params]` and `delta`.
+    pub design: D,
+    /// The start state: the scenario's `x0` as given, or the model's
+    /// default (not normalised: the simulator normalises it).
+    pub x0: State<N>,
+    /// The disturbance, within the model's bound.
+    pub disturbance: DisturbanceSpec,
+}
+
+impl From<ScenarioInvalid> for ParamInvalid {
+    fn from(error: ScenarioInvalid) -> Self {
+        Self {
+            key: error.key.to_string(),
+            value: error.value,
+            reason: error.reason,
+        }
+    }
+}
+
+/// The smallest component of a bound vector (the scalar `d_max` a
+/// disturbance signal is checked against and scaled by).
+pub fn smallest<const P: usize>(bound: &shared::model::Disturbance<P>) -> f64 {
+    bound.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// The system's parameters from the scenario's `[model.params]` (the
+/// top-level `formulas` key, kept for the unicycle, joins the table as
+/// `formulas` when set to anything but its default and the table has none).
+pub fn params_of<S, const N: usize, const M: usize, const P: usize>(
+    _system: &S,
+    scenario: &Scenario,
+) -> Result<S::Params, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    let mut table = scenario.model.params.clone();
+    if scenario.formulas != Formulas::default() && !table.contains_key("formulas") {
+        table.insert(
+            "formulas".into(),
+            toml::Value::String(scenario.formulas.to_string()),
+        );
+    }
+    let text = toml::Value::Table(table.clone()).to_string();
+    toml::Value::Table(table)
+        .try_into::<S::Params>()
+        .map_err(|error| ParamInvalid {
+            key: "model.params".into(),
+            value: format!("{{ {} }}", text.trim().replace('\n', ", ")),
+            reason: error.message().to_string(),
+        })
+}
+
+/// `x0` of the scenario as the model's state: `N` numbers inside X0, or the
+/// model's default if the scenario gives none.
+pub fn x0_of<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    design: &S::Design,
+    x0: &[f64],
+) -> Result<State<N>, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    if x0.is_empty() {
+        return Ok(system.default_x0(design));
+    }
+    let invalid = |reason: String| ParamInvalid {
+        key: "x0".into(),
+        value: format!("{x0:?}"),
+        reason,
+    };
+    if x0.len() != N {
+        let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
+        return Err(invalid(format!(
+            "expected {N} numbers [{}] (model '{}'), got {}",
+            names.join(", "),
+            system.name(),
+            x0.len()
+        )));
+    }
+    let state = State::<N>::from_column_slice(x0);
+    system.check_x0(design, &state).map_err(invalid)?;
+    Ok(state)
+}
+
+/// Checks the model's part of `scenario` (which passed
+/// [`Scenario::validate`]) and builds the design, x0 and disturbance.
+pub fn resolve_model<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    scenario: &Scenario,
+) -> Result<ModelRun<S::Design, N>, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    let params = params_of(system, scenario)?;
+    let design = system.design(&params, scenario.delta)?;
+    let x0 = x0_of(system, &design, &scenario.x0)?;
+    let disturbance = scenario
+        .disturbance_spec_within(smallest(&design.disturbance_max()))
+        .map_err(ParamInvalid::from)?;
+    Ok(ModelRun {
+        design,
+        x0,
+        disturbance,
+    })
+}
+
+/// The single bound of every component of `lower`/`upper`, or NaN if the
+/// components differ.
+fn common<const M: usize>(values: &shared::model::Control<M>) -> f64 {
+    match values
+        .iter()
+        .copied()
+        .reduce(|a, b| if a == b { a } else { f64::NAN })
+    {
+        Some(value) => value,
+        None => f64::NAN,
+    }
+}
+
+/// The run's announcement (the handshake) for `system`: x0, δ, U, d_max
+/// and T_p from the design, the model's name, and the model's own fields
+/// ([`System::announce`]).
+pub fn announcement<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    scenario: &Scenario,
+    run: &ModelRun<S::Design, N>,
+) -> ScenarioAnnouncement
+where
+    S: System<N, M, P>,
+{
+    let design = &run.design;
+    let delta_s = design.sampling_interval();
+    let mut announcement = ScenarioAnnouncement::for_model(
+        scenario,
+        &ModelFacts {
+            name: system.name(),
+            x0: run.x0.as_slice(),
+            delta_s,
+            control_dim: M as u32,
+            control_min: common(&design.control_min()),
+            control_max: common(&design.control_max()),
+            d_max: smallest(&design.disturbance_max()),
+            prediction_horizon_s: design.prediction_steps() as f64 * delta_s,
+        },
+    );
+    system.announce(design, &mut announcement);
+    announcement
+}
+
+/// Whether `S` is `T` (the roles that are not generic yet run the
+/// unicycle's own code for the unicycle).
+pub(crate) fn is<S: 'static, T: 'static>() -> bool {
+    std::any::TypeId::of::<S>() == std::any::TypeId::of::<T>()
+}
