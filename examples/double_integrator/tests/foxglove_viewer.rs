@@ -6,8 +6,9 @@
 //! sample), no error in the 3D panel. The harness and its checks are the
 //! root crate's (`tests/foxglove/support.rs`, `tests/foxglove_viewer.rs`).
 //!
-//! The recording is a real closed loop of the double integrator published
-//! to this crate's recorder process (`tests/support/recording.rs`).
+//! The recording is that of a real three-process run of this crate's
+//! binary (`double_integrator run --mode lockstep`: plant, controller and
+//! recorder over iceoryx2, to Θ).
 //!
 //! Needs Chromium, Node.js, the harness's npm packages
 //! (`.ci/setup.d/20-foxglove-viewer.sh`) and the Python venv
@@ -16,19 +17,44 @@
 #[path = "../../../tests/foxglove/support.rs"]
 mod support;
 
-#[path = "support/recording.rs"]
-#[allow(dead_code)]
-mod recording;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
-use std::process::Command;
+const BIN: &str = env!("CARGO_BIN_EXE_double_integrator");
+
+/// Runs `double_integrator run` in lockstep; returns the recording's path.
+fn run_three_processes(dir: &Path) -> PathBuf {
+    let run_id = format!("fv-di-{}", std::process::id());
+    let output = Command::new(BIN)
+        .args(["run", "--mode", "lockstep", "--run-id", &run_id, "--json", "--output-dir"])
+        .arg(dir)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("run the double integrator");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "the run failed ({}): {stdout}", output.status);
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("the run's JSON summary");
+    PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
+}
 use support::{check_recording, file_facts, require_tools, temp_dir, view};
 
 #[test]
 fn a_double_integrator_recording_opens_in_foxglove_with_its_own_layout_and_no_problems() {
     require_tools();
     let dir = temp_dir("double-integrator");
-    let file = recording::record_closed_loop(&dir, "viewer");
-    let output = Command::new(recording::BIN)
+    let file = run_three_processes(&dir);
+    let verify = Command::new(BIN)
+        .args(["recorder", "verify"])
+        .arg(&file)
+        .output()
+        .expect("recorder verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stdout)
+    );
+    let output = Command::new(BIN)
         .args(["recorder", "layout", "--model", "double_integrator"])
         .output()
         .expect("recorder layout");
