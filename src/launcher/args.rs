@@ -179,7 +179,9 @@ where
     if let Some(x0) = &args.x0 {
         let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
         let x = parse_state::<N>(x0, &names, |x| system.check_x0(&design, x))?;
-        s.x0 = x.as_slice().to_vec();
+        // A flag's x0 is written normalised (the unicycle: θ wrapped), as
+        // the launcher always wrote it; a config file's as given.
+        s.x0 = design.normalize_state(&x).as_slice().to_vec();
     }
     if let Some(disturbance) = &args.disturbance {
         parse_disturbance(disturbance, d_max)?;
