@@ -9,7 +9,8 @@
 //!   to back with this one in the same run, so a before/after ratio is not
 //!   skewed by the machine's load changing between runs;
 //! * `--recorder`: also run the realtime part with a recorder attached (the
-//!   RTT with and without a third reader);
+//!   RTT with and without a third reader), for this build and for each
+//!   `--compare` build;
 //! * `--skip-lockstep`: leave out part 3;
 //! * `--rt-priority N`: instead of parts 2 and 3, run the realtime part
 //!   under two busy-loop CPU hogs (one per core), without and then with
@@ -86,7 +87,12 @@ fn main() {
     if with_recorder {
         runs.push(("this build + recorder".to_string(), BIN.to_string(), true));
     }
-    runs.extend(compare.into_iter().map(|(l, b)| (l, b, false)));
+    for (label, bin) in compare {
+        if with_recorder {
+            runs.push((format!("{label} + recorder"), bin.clone(), true));
+        }
+        runs.push((label, bin, false));
+    }
     for (label, bin, recorder) in &runs {
         let ours = realtime(&dir, samples, bin, *recorder);
         print_realtime(label, &ours, &baseline);

@@ -33,13 +33,18 @@ use reference::{kaux_reference, KauxReference};
 use serde::Serialize;
 use shared::contract::handshake::{FINAL_ANSWER_TIMEOUT_S, PLANT_GRACE_S};
 use shared::contract::liveness::Liveness;
-use shared::contract::ports::{create_run_node, port_counts, termination_signal, Termination};
+use shared::contract::ports::{
+    create_run_node, port_counts, sleep, termination_signal, Termination,
+};
 use shared::contract::stale;
 use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
 use shared::scenario::{PlantSource, Scenario};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
+
+/// How often the launcher looks at the run while it watches it.
+const WATCH_PERIOD: Duration = Duration::from_millis(100);
 
 /// The files of one run.
 #[derive(Debug, Clone, Serialize)]
@@ -439,7 +444,13 @@ fn watch(
     let mut plant_gone_since: Option<(Instant, String)> = None;
     let grace = Duration::from_secs_f64(PLANT_GRACE_S);
     loop {
-        if progress.step(Duration::from_millis(100))? {
+        // A timer, not the state listener: woken by every sample, the
+        // launcher took a core from plant and controller at each send (in
+        // lockstep thousands of times a second) for a line it prints twice
+        // a second. The final sample is seen within one period; the plant
+        // keeps its ports open 300 ms after it.
+        let _ = sleep(node, WATCH_PERIOD);
+        if progress.step(Duration::ZERO)? {
             return finish(progress);
         }
         if let Some(why) = &progress.refusal {

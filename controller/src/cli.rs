@@ -81,7 +81,8 @@ where
         ports,
         policy,
         model,
-        Liveness::new(&node, &scenario.run_id),
+        // Listing the nodes stays off the loop thread (docs/ipc.md).
+        Liveness::new(&node, &scenario.run_id).in_background(),
         ScenarioAnnouncement::from_scenario(&scenario),
     );
     controller.run()?;

@@ -1,7 +1,8 @@
 //! The recorder: writes every run to MCAP with Foxglove-ready channels.
 //!
 //! One file per run, chunked and zstd-compressed with the summary and
-//! indexes at the end ([`writer`]); the project's messages on JSON channels
+//! indexes at the end ([`writer`], whose file writes run on a thread of
+//! their own, [`file_thread`]); the project's messages on JSON channels
 //! with JSON Schemas whose field names read well in Foxglove's Plot panel
 //! ([`records`], [`topics`]); Foxglove's well-known `FrameTransform`,
 //! `SceneUpdate` and `Log` so the 3D and Log panels draw the run without
@@ -14,6 +15,7 @@
 
 pub mod cli;
 pub mod clock;
+pub mod file_thread;
 pub mod foxglove;
 pub mod inspect;
 pub mod metadata;

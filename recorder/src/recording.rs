@@ -482,6 +482,12 @@ impl Recording {
         let writes = self.writer.counts();
         entries.insert("payload_bytes".into(), writes.payload_bytes.to_string());
         entries.insert("flushes".into(), writes.flushes.to_string());
+        let (stalls, waited) = self.writer.stalls();
+        entries.insert("writer_stalls".into(), stalls.to_string());
+        entries.insert(
+            "writer_stalled_s".into(),
+            format!("{:.6}", waited.as_secs_f64()),
+        );
         entries
     }
 

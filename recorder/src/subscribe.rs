@@ -162,6 +162,27 @@ impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
     }
 }
 
+/// Says on `/log` that receiving waited for the file writer thread, once
+/// per new wait (they are rare: the queue holds
+/// [`crate::file_thread::QUEUE_DEPTH`] flushes); returns the count reported.
+fn report_writer_stalls(recording: &mut Recording, reported: u64) -> Result<u64, RunError> {
+    let (stalls, waited) = recording.writer_mut().stalls();
+    if stalls <= reported {
+        return Ok(reported);
+    }
+    let consequence = if recording.is_lockstep() {
+        "the plant was held back meanwhile, nothing is lost"
+    } else {
+        "samples may have been lost from full subscriber buffers meanwhile"
+    };
+    let text = format!(
+        "the disk is slower than the run: receiving waited for the file writer {stalls} times, {:.3} s in total; {consequence}",
+        waited.as_secs_f64()
+    );
+    recording.log(LogLevel::Warning, &text)?;
+    Ok(stalls)
+}
+
 /// The recorder's ports on one run's services.
 pub struct Subscriptions {
     // Ports must drop before the node that owns them: fields drop in
@@ -304,6 +325,7 @@ impl Subscriptions {
         }
         let mut stop_at: Option<Instant> = None;
         let mut liveness = Liveness::new(&self.node, &self.run_id);
+        let mut stalls_reported = 0;
         if self.signalled_at_open {
             self.drain_all(recording)?;
             return Ok(StopReason::Signal);
@@ -316,6 +338,7 @@ impl Subscriptions {
             }
             let now = Instant::now();
             recording.writer_mut().flush_if_due(now)?;
+            stalls_reported = report_writer_stalls(recording, stalls_reported)?;
             if stop_at.is_some_and(|at| now >= at) {
                 return Ok(StopReason::RunEnded);
             }

@@ -13,6 +13,13 @@
 //!   at most the messages received in the last `flush_interval` (plus the
 //!   time the loop takes to notice, one wake-up).
 //!
+//! The `write(2)` calls run on a writer thread
+//! ([`crate::file_thread`]), so a slow disk does not stop the receive loop;
+//! a flush hands the closed chunk over and returns. Only the header's flush
+//! at [`RecordingWriter::create`] and [`RecordingWriter::finish`] wait for
+//! the thread, so an unwritable file still fails at start and the end of
+//! the file is on disk when `finish` returns.
+//!
 //! No chunk is ever empty: Foxglove Studio 1.48 refuses a file with a chunk
 //! that has no messages, and newer readers take such a chunk's zero start
 //! time as the file's start (1970). The mcap crate writes schema and channel
@@ -31,12 +38,14 @@
 //! its reused chunk buffer, and callers serialise into their own reused
 //! buffers.
 
+use crate::file_thread::{FileThread, WriterStalls, QUEUE_DEPTH};
 use crate::topics::{Topic, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -174,7 +183,7 @@ pub struct WriteCounts {
 /// The MCAP file of a run, open for writing.
 pub struct RecordingWriter {
     /// `None` once a write failed (see [`RecordingWriteError`]).
-    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    mcap: Option<mcap::Writer<FileThread>>,
     /// The first failure, for every later call.
     failure: Option<String>,
     /// Channel ids, once registered (with the first message).
@@ -182,6 +191,8 @@ pub struct RecordingWriter {
     flush_interval: Duration,
     last_flush: Instant,
     counts: WriteCounts,
+    /// How often the receive thread waited for the file writer thread.
+    stalls: Arc<WriterStalls>,
     path: PathBuf,
 }
 
@@ -210,7 +221,15 @@ impl RecordingWriter {
             .disable_seeking(true)
             .profile("")
             .library(concat!("minmax-mpc-recorder-", env!("CARGO_PKG_VERSION")));
-        let mut mcap = mcap::Writer::with_options(BufWriter::new(file), options)
+        let file_thread = FileThread::spawn(file, QUEUE_DEPTH).map_err(|e| {
+            start_error(format!("cannot start the recording's writer thread: {e}"))
+        })?;
+        let stalls = file_thread.stalls();
+        // The header's flush waits for the thread: an unwritable file fails
+        // here, at start; later flushes only hand the bytes over.
+        let synchronous = file_thread.synchronous();
+        synchronous.store(true, Ordering::Relaxed);
+        let mut mcap = mcap::Writer::with_options(file_thread, options)
             .map_err(|e| start_error(describe(&e)))?;
         // No chunk is open yet, so this writes the header out without
         // creating an (empty) chunk.
@@ -221,7 +240,9 @@ impl RecordingWriter {
             std::mem::forget(mcap);
             return Err(start_error(describe(&error)));
         }
+        synchronous.store(false, Ordering::Relaxed);
         Ok(Self {
+            stalls,
             mcap: Some(mcap),
             failure: None,
             channel_ids: None,
@@ -266,7 +287,7 @@ impl RecordingWriter {
     /// final (see [`RecordingWriteError`]).
     fn attempt<T>(
         &mut self,
-        call: impl FnOnce(&mut mcap::Writer<BufWriter<File>>) -> mcap::McapResult<T>,
+        call: impl FnOnce(&mut mcap::Writer<FileThread>) -> mcap::McapResult<T>,
     ) -> Result<T, RecordingWriteError> {
         let Some(mcap) = self.mcap.as_mut() else {
             return Err(RecordingWriteError::Failed(
@@ -387,17 +408,21 @@ impl RecordingWriter {
         &self.counts
     }
 
+    /// How often, and for how long in total, a flush waited because the
+    /// file writer thread was [`QUEUE_DEPTH`] buffers behind.
+    pub fn stalls(&self) -> (u64, Duration) {
+        (self.stalls.count(), self.stalls.waited())
+    }
+
     /// Writes the summary section and footer and closes the file.
     pub fn finish(mut self) -> Result<WriteCounts, RecordingWriteError> {
         self.attempt(|mcap| mcap.finish().map(drop))?;
-        // `finish` wrote the footer into the BufWriter; push it to the file
-        // and surface any error instead of losing it in a drop.
+        // `finish` wrote the footer into the writer thread's buffer; wait
+        // until the thread has written everything and surface its error
+        // instead of losing it in a drop.
         if let Some(mcap) = self.mcap.take() {
-            let mut file = mcap.into_inner();
-            std::io::Write::flush(&mut file).map_err(|error| {
+            mcap.into_inner().close().map_err(|error| {
                 let reason = describe(&mcap::McapError::from(error));
-                // A BufWriter's drop would try the same write again.
-                std::mem::forget(file);
                 RecordingWriteError::Write {
                     path: self.path.clone(),
                     reason,

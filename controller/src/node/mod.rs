@@ -15,15 +15,17 @@
 
 mod diagnostics;
 mod intake;
+mod plant_lives;
 mod screen;
 
 pub use intake::{Action, Intake, Origin};
+pub use plant_lives::{EndedPlant, PlantLives};
 pub use screen::{screen, Rejection, SequenceTracker};
 
 use crate::policy::{Policy, PolicyError};
 use crate::solver::SolverModel;
 use shared::contract::handshake::STALL_INTERVALS;
-use shared::contract::liveness::Liveness;
+use shared::contract::liveness::{Liveness, PeerChange};
 use shared::contract::ports::{IpcNode, PortIoError, PortOpenError, Receiver, Sender};
 use shared::contract::{
     Command, Diagnostics, Event, EventCode, EventLevel, EventSource, PlantReport,
@@ -103,10 +105,7 @@ pub struct Controller<
     commands_sent: u64,
     diagnostics: Diagnostics,
     liveness: Liveness,
-    /// A new plant node appeared and no restart has used that yet.
-    new_plant: bool,
-    /// The launcher that started this run died or left: stop like on SIGTERM.
-    launcher_gone: bool,
+    peers: PeerState,
     actions: Vec<Action>,
     /// The last command sent: the sequence it answers, and whether a stop.
     last_answer: Option<(u64, bool)>,
@@ -116,16 +115,26 @@ pub struct Controller<
     final_seen: bool,
 }
 
-/// Checks the run's peers: reports each change as an event, notes a new
-/// plant node (`new_plant`) and a gone launcher.
+/// What the controller keeps from the liveness checks.
+#[derive(Debug, Default)]
+struct PeerState {
+    /// A new plant node appeared and no restart has used that yet.
+    new_plant: bool,
+    /// The launcher that started this run died or left: stop like on SIGTERM.
+    launcher_gone: bool,
+    /// The plants served and whether their end was reported.
+    plants: PlantLives,
+}
+
+/// Checks the run's peers: publishes each change as an event, notes a new
+/// plant node, a gone launcher and which plants were seen and gone.
 /// `list_now`: list the nodes on this thread now (a restart must be
 /// confirmed at once); else take the background lister's latest listing.
 fn check_peers(
     liveness: &mut Liveness,
-    events: &Sender<Event>,
-    new_plant: &mut bool,
-    launcher_gone: &mut bool,
+    peers: &mut PeerState,
     list_now: bool,
+    publish: &mut dyn FnMut(Event),
 ) {
     let checked = if list_now {
         liveness.check()
@@ -135,22 +144,62 @@ fn check_peers(
     match checked {
         Ok(changes) => {
             for change in changes {
-                *new_plant |= !change.is_gone() && change.role() == "plant";
-                *launcher_gone |= change.is_gone() && change.role() == "launcher";
-                let _ = events.send(change.event(EventSource::Controller, f64::NAN, u64::MAX));
+                match change {
+                    PeerChange::Appeared { role, pid } if role == "plant" => {
+                        peers.new_plant = true;
+                        peers.plants.seen(*pid);
+                    }
+                    PeerChange::Died { role, pid, .. } | PeerChange::Left { role, pid }
+                        if role == "plant" =>
+                    {
+                        peers.plants.gone(*pid)
+                    }
+                    _ => {}
+                }
+                peers.launcher_gone |= change.is_gone() && change.role() == "launcher";
+                publish(change.event(EventSource::Controller, f64::NAN, u64::MAX));
             }
         }
-        Err(error) => {
-            let _ = events.send(Event::new(
-                EventSource::Controller,
-                EventLevel::Warn,
-                EventCode::PeerGone,
-                f64::NAN,
-                u64::MAX,
-                &error.to_string(),
-            ));
-        }
+        Err(error) => publish(Event::new(
+            EventSource::Controller,
+            EventLevel::Warn,
+            EventCode::PeerGone,
+            f64::NAN,
+            u64::MAX,
+            &error.to_string(),
+        )),
     }
+}
+
+/// Asked when a sample goes backwards from a new publisher: lists the nodes
+/// now; a new plant node confirms the restart. Then every plant it replaced
+/// whose end no listing reported gets its `peer_gone` (see
+/// [`plant_lives`]). Returns whether the restart is confirmed.
+fn confirm_restart(
+    liveness: &mut Liveness,
+    peers: &mut PeerState,
+    publish: &mut dyn FnMut(Event),
+) -> bool {
+    check_peers(liveness, peers, true, publish);
+    if !std::mem::take(&mut peers.new_plant) {
+        return false;
+    }
+    let alive: Vec<u32> = liveness
+        .alive()
+        .filter(|(role, _)| *role == "plant")
+        .map(|(_, pid)| pid)
+        .collect();
+    for ended in peers.plants.restarted(alive) {
+        publish(Event::new(
+            EventSource::Controller,
+            EventLevel::Warn,
+            EventCode::PeerGone,
+            f64::NAN,
+            u64::MAX,
+            &ended.describe(),
+        ));
+    }
+    true
 }
 
 impl<'a, D, const N: usize, const M: usize, const P: usize> Controller<'a, D, N, M, P>
@@ -180,8 +229,7 @@ where
             commands_sent: 0,
             diagnostics: Diagnostics::empty(0, 0.0),
             liveness,
-            new_plant: false,
-            launcher_gone: false,
+            peers: PeerState::default(),
             actions: Vec::with_capacity(16),
             last_answer: None,
             last_arrival: None,
@@ -207,13 +255,10 @@ where
         loop {
             self.drain(false)?;
             if self.liveness.due(Instant::now()) {
-                check_peers(
-                    &mut self.liveness,
-                    &self.ports.events,
-                    &mut self.new_plant,
-                    &mut self.launcher_gone,
-                    false,
-                );
+                let events = &self.ports.events;
+                check_peers(&mut self.liveness, &mut self.peers, false, &mut |event| {
+                    let _ = events.send(event);
+                });
                 // A plant or recorder that opened the scenario later gets
                 // the history.
                 let _ = self.ports.scenario.update_connections();
@@ -240,7 +285,7 @@ where
                 }
             }
             let _ = self.ports.state.wait(wait);
-            if self.launcher_gone || self.node.wait(Duration::ZERO).is_err() {
+            if self.peers.launcher_gone || self.node.wait(Duration::ZERO).is_err() {
                 break;
             }
         }
@@ -270,6 +315,7 @@ where
     /// Checks the plant's reports against the announcement.
     fn drain_reports(&mut self) -> Result<(), PortIoError> {
         while let Some(report) = self.ports.plant_report.receive()? {
+            self.peers.plants.seen(report.pid);
             match self.announcement.compare(&report) {
                 Ok(warning) => {
                     self.event(
@@ -312,11 +358,12 @@ where
             let mut actions = std::mem::take(&mut self.actions);
             let had_pending = pending_at.is_some();
             {
-                let (liveness, events) = (&mut self.liveness, &self.ports.events);
-                let (new_plant, launcher_gone) = (&mut self.new_plant, &mut self.launcher_gone);
+                let (liveness, peers) = (&mut self.liveness, &mut self.peers);
+                let events = &self.ports.events;
                 let mut appeared = || {
-                    check_peers(liveness, events, new_plant, launcher_gone, true);
-                    std::mem::take(new_plant)
+                    confirm_restart(liveness, peers, &mut |event| {
+                        let _ = events.send(event);
+                    })
                 };
                 self.intake
                     .offer(sample, origin, &mut appeared, &mut |a| actions.push(a));
@@ -470,4 +517,73 @@ where
 
 fn policy_error_text(error: &PolicyError) -> String {
     error.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::contract::ports::create_run_node;
+
+    fn codes(events: &[Event], code: EventCode) -> Vec<&Event> {
+        events
+            .iter()
+            .filter(|event| event.event_code() == Some(code))
+            .collect()
+    }
+
+    /// The killed plant's node can vanish between two listings (another
+    /// process removes the dead node first): the restart must still report
+    /// it gone, with the pid of its handshake report.
+    #[test]
+    fn a_plant_no_listing_showed_gets_its_peer_gone_at_the_restart() {
+        let run = format!("controller-restart-{}", std::process::id());
+        let me = create_run_node(&run, "controller").unwrap();
+        let mut liveness = Liveness::new(&me, &run);
+        let mut peers = PeerState::default();
+        let mut events = Vec::new();
+        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        // The first plant reports (an invented pid: both plants of this
+        // test live in this process), runs and is gone before any listing.
+        let first = create_run_node(&run, "plant").unwrap();
+        peers.plants.seen(4_000_001);
+        drop(first);
+        let restarted = create_run_node(&run, "plant").unwrap();
+        peers.plants.seen(std::process::id());
+        assert!(confirm_restart(&mut liveness, &mut peers, &mut |e| {
+            events.push(e)
+        }));
+        assert_eq!(codes(&events, EventCode::PeerAppeared).len(), 1);
+        let gone = codes(&events, EventCode::PeerGone);
+        assert_eq!(gone.len(), 1, "{events:?}");
+        assert!(gone[0].text().contains("pid 4000001"), "{}", gone[0].text());
+        // The restarted plant is not reported gone while it lives, and a
+        // backwards sample without a new plant node confirms nothing.
+        events.clear();
+        assert!(!confirm_restart(&mut liveness, &mut peers, &mut |e| {
+            events.push(e)
+        }));
+        assert!(events.is_empty(), "{events:?}");
+        drop(restarted);
+    }
+
+    /// A plant a listing saw leave is reported once, by that listing.
+    #[test]
+    fn a_plant_seen_leaving_is_not_reported_twice() {
+        let run = format!("controller-restart-seen-{}", std::process::id());
+        let me = create_run_node(&run, "controller").unwrap();
+        let mut liveness = Liveness::new(&me, &run);
+        let mut peers = PeerState::default();
+        let mut events = Vec::new();
+        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        let first = create_run_node(&run, "plant").unwrap();
+        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        drop(first);
+        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        let _restarted = create_run_node(&run, "plant").unwrap();
+        assert!(confirm_restart(&mut liveness, &mut peers, &mut |e| {
+            events.push(e)
+        }));
+        assert_eq!(codes(&events, EventCode::PeerGone).len(), 1, "{events:?}");
+        assert_eq!(codes(&events, EventCode::PeerAppeared).len(), 2);
+    }
 }

@@ -623,7 +623,9 @@ pub fn run_plant<D: PlantDriver>(
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| RunError::Driver(Box::new(e)))?;
     let node = create_run_node(&scenario.run_id, "plant")?;
     let ports = PlantPorts::open(&node, &names)?;
-    let io = IpcIo::new(&node, ports, Liveness::new(&node, &scenario.run_id));
+    // Listing the nodes stays off the loop thread (docs/ipc.md).
+    let liveness = Liveness::new(&node, &scenario.run_id).in_background();
+    let io = IpcIo::new(&node, ports, liveness);
     let settings = PlantSettings {
         raw_latencies: options.raw_latencies,
         ignore_target: options.ignore_target,
