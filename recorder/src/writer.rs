@@ -221,9 +221,8 @@ impl RecordingWriter {
             .disable_seeking(true)
             .profile("")
             .library(concat!("minmax-mpc-recorder-", env!("CARGO_PKG_VERSION")));
-        let file_thread = FileThread::spawn(file, QUEUE_DEPTH).map_err(|e| {
-            start_error(format!("cannot start the recording's writer thread: {e}"))
-        })?;
+        let file_thread = FileThread::spawn(file, QUEUE_DEPTH)
+            .map_err(|e| start_error(format!("cannot start the recording's writer thread: {e}")))?;
         let stalls = file_thread.stalls();
         // The header's flush waits for the thread: an unwritable file fails
         // here, at start; later flushes only hand the bytes over.
