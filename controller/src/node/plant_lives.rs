@@ -62,10 +62,13 @@ impl PlantLives {
     /// A restarted plant was confirmed; `alive` are the plant pids the
     /// listing that confirmed it shows alive. Returns the plants whose end
     /// was not reported: every known plant not alive, or, if none is known
-    /// and no end was reported since the last restart, one of unknown pid
-    /// (the plant that was replaced sent no report).
+    /// besides at most one alive (the new plant) and no end was reported
+    /// since the last restart, one of unknown pid (the plant that was
+    /// replaced sent no report). With two known plants alive the replaced
+    /// one may still live: nothing is reported.
     pub fn restarted(&mut self, alive: impl IntoIterator<Item = u32>) -> Vec<EndedPlant> {
         let alive: Vec<u32> = alive.into_iter().collect();
+        let known_alive = self.open.iter().filter(|pid| alive.contains(pid)).count();
         let mut ended = Vec::new();
         self.open.retain(|pid| {
             let is_alive = alive.contains(pid);
@@ -74,7 +77,7 @@ impl PlantLives {
             }
             is_alive
         });
-        if ended.is_empty() && !self.gone_reported {
+        if ended.is_empty() && !self.gone_reported && known_alive <= 1 {
             ended.push(EndedPlant { pid: None });
         }
         for pid in alive {
@@ -110,6 +113,14 @@ mod tests {
         lives.gone(100);
         lives.seen(200);
         assert!(lives.restarted([200]).is_empty());
+    }
+
+    #[test]
+    fn a_replaced_plant_still_alive_is_not_reported_gone() {
+        let mut lives = PlantLives::default();
+        lives.seen(100);
+        lives.seen(200);
+        assert!(lives.restarted([100, 200]).is_empty());
     }
 
     #[test]
