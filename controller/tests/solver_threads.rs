@@ -87,15 +87,80 @@ fn assert_same(settings: SolverSettings, states: usize, loops: usize) {
 
 #[test]
 fn the_strong_adversary_gives_the_same_results_on_any_thread_count() {
-    assert_same(SolverSettings::strong_adversary(1), 60, 2);
-    assert_same(SolverSettings::strong_adversary(2), 40, 2);
+    assert_same(SolverSettings::strong_adversary(1), 200, 2);
+    assert_same(SolverSettings::strong_adversary(2), 200, 2);
 }
 
 #[test]
 fn the_default_adversary_gives_the_same_results_on_any_thread_count() {
-    assert_same(SolverSettings::default_adversary(1), 120, 3);
-    assert_same(SolverSettings::default_adversary(2), 120, 3);
+    assert_same(SolverSettings::default_adversary(1), 200, 3);
+    assert_same(SolverSettings::default_adversary(2), 200, 3);
     assert_same(SolverSettings::default_adversary(3), 40, 2);
+}
+
+/// The budgets (branch and bound) never change a returned value: on 200
+/// cold states, `V` equals the returned strategy evaluated afresh without
+/// any budget (a new solver, so no cache entry of the solve is reused), and
+/// for `N_c = 1` it equals the unpruned minimum over the `2^M` first
+/// controls, each evaluated in full.
+#[test]
+fn pruned_values_equal_unpruned_evaluations_of_the_returned_and_every_first_control() {
+    let m = model();
+    let states = random_states(200, 29, 1.0);
+    for settings in [
+        SolverSettings::default_adversary(1),
+        SolverSettings::default_adversary(2),
+        SolverSettings::strong_adversary(1),
+        SolverSettings::strong_adversary(2),
+    ] {
+        let nc = settings.control_steps;
+        let mut solver = Solver::new(m, settings.clone()).unwrap();
+        for (i, x) in states.iter().enumerate() {
+            let x = m.normalize_state(x);
+            solver.reset_warm_start();
+            let r = solver.solve(&x, None).unwrap().clone();
+            let mut fresh = Solver::new(m, settings.clone()).unwrap();
+            let full = fresh.evaluate(&x, &r.lambdas);
+            assert_eq!(
+                r.value.to_bits(),
+                full.to_bits(),
+                "state {i} {x:?}, N_c = {nc}, {settings:?}: V {} but the strategy is worth {full}",
+                r.value
+            );
+            if nc == 1 && !m.in_target(&x) && !r.kept_plan {
+                let mut least = f64::INFINITY;
+                for c in [[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]] {
+                    let lambda = first_control(&m, &x, c);
+                    let mut fresh = Solver::new(m, settings.clone()).unwrap();
+                    least = least.min(fresh.evaluate(&x, &[lambda]));
+                }
+                assert_eq!(
+                    r.value.to_bits(),
+                    least.min(r.value_kaux).to_bits(),
+                    "state {i}: N_c = 1 optimum {} but the unpruned minimum is {least}",
+                    r.value
+                );
+            }
+        }
+    }
+}
+
+/// A `Λ1` whose bang–bang value at `x` is `u` (only `x` matters for `Λ1`).
+fn first_control(
+    m: &shared::unicycle::Unicycle,
+    x: &UnicycleState,
+    u: [f64; 2],
+) -> shared::model::Lambda<2, 3> {
+    let aux = m.sigma_aux(x);
+    let mut lambda = shared::model::Lambda::<2, 3>::zero();
+    for j in 0..2 {
+        let want_max = u[j] > 0.0;
+        if (aux[j] >= 0.0) != want_max {
+            lambda.offset[j] = -aux[j] + if want_max { 1.0 } else { -1.0 };
+        }
+    }
+    assert_eq!(shared::model::k_lambda(m, &lambda, x).as_slice(), &u);
+    lambda
 }
 
 #[test]
