@@ -131,14 +131,11 @@ where
 /// The single bound of every component of `lower`/`upper`, or NaN if the
 /// components differ.
 fn common<const M: usize>(values: &shared::model::Control<M>) -> f64 {
-    match values
+    values
         .iter()
         .copied()
         .reduce(|a, b| if a == b { a } else { f64::NAN })
-    {
-        Some(value) => value,
-        None => f64::NAN,
-    }
+        .unwrap_or(f64::NAN)
 }
 
 /// The run's announcement (the handshake) for `system`: x0, δ, U, d_max

@@ -7,6 +7,7 @@
 use super::*;
 use crate::simulator::Simulator;
 use shared::disturbance::DisturbanceSpec;
+use shared::unicycle::{UnicycleControl, UnicycleState};
 use std::cell::RefCell;
 use std::rc::Rc;
 
