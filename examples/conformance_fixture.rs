@@ -169,7 +169,7 @@ fn main() -> anyhow::Result<()> {
     let model = Unicycle::new(scenario.params())?;
     let disturbance = scenario.disturbance_spec()?;
     let state = Unicycle::state(x0[0], x0[1], x0[2]);
-    let mut settings = PlantSettings::of(&scenario);
+    let mut settings = PlantSettings::of(&scenario, model.params().delta);
     // The time limit where the run puts it, so that a wrong δ breaks only
     // the δ rules.
     settings.max_steps = announcement.final_sequence();
