@@ -1,7 +1,7 @@
 //! IPC benchmark of the three-process system (prints numbers, asserts none).
 //!
 //! `cargo bench --bench ipc` (add `-- --samples N` to change the realtime
-//! sample count, default 10 000; the issue-16 target run is
+//! sample count, default 10 000; the realtime-tail target run is
 //! `cargo bench --bench ipc -- --samples 100000`). Options:
 //!
 //! * `--compare LABEL=BINARY` (repeatable): also run the realtime part with

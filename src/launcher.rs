@@ -270,13 +270,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         print_summary(&summary, &outcome);
     }
     Ok(ExitCode::from(match outcome {
-        Watched::Finished if !summary.recorded => exit::NOT_RECORDED,
-        Watched::Finished if summary.reached => exit::SUCCESS,
-        Watched::Finished if summary.left_x => exit::LEFT_X,
-        Watched::Finished => exit::NOT_REACHED,
+        Watched::Finished if !summary.recorded => exit::Exit::NotRecorded,
+        Watched::Finished if summary.reached => exit::Exit::Success,
+        Watched::Finished if summary.left_x => exit::Exit::LeftX,
+        Watched::Finished => exit::Exit::NotReached,
         Watched::Interrupted(signal) => signal.exit_code(),
-        Watched::Refused(_) => exit::CONTRACT_MISMATCH,
-        Watched::ChildFailed(_) | Watched::TimedOut => exit::FAILURE,
+        Watched::Refused(_) => exit::Exit::ContractMismatch,
+        Watched::ChildFailed(_) | Watched::TimedOut => exit::Exit::Failure,
     }))
 }
 
@@ -333,7 +333,7 @@ fn refuse_unrecordable(
 ) -> anyhow::Result<ExitCode> {
     eprintln!(
         "error: {why}; the run is refused (nothing else was started): exit {}",
-        exit::NOT_RECORDED
+        exit::Exit::NotRecorded
     );
     if args.json {
         let summary = RunSummary {
@@ -354,7 +354,7 @@ fn refuse_unrecordable(
         };
         println!("{}", serde_json::to_string(&summary)?);
     }
-    Ok(ExitCode::from(exit::NOT_RECORDED))
+    Ok(ExitCode::from(exit::Exit::NotRecorded))
 }
 
 fn path_arg(path: &Path) -> String {
@@ -492,7 +492,7 @@ fn watch(
 
 /// After the final sample: waits (up to [`FINAL_ANSWER_TIMEOUT_S`]) for the
 /// controller's answer to it, so the controller is never stopped before it
-/// has answered the final sample (issue 12), then looks for a refusal (a
+/// has answered the final sample, then looks for a refusal (a
 /// false `IN_TARGET` claim is found on the final sample itself).
 fn finish(progress: &mut Progress) -> anyhow::Result<Watched> {
     let deadline = Instant::now() + Duration::from_secs_f64(FINAL_ANSWER_TIMEOUT_S);
@@ -552,9 +552,12 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
             );
         }
         if let Some(ipc) = stats.get("ipc_latency_us").filter(|v| !v.is_null()) {
+            let us = |key: &str| ipc[key].as_f64().map_or("—".into(), |v| format!("{v:.1}"));
             println!(
                 "state→command latency without compute, µs: p50 {} p99 {} max {}",
-                ipc["p50"], ipc["p99"], ipc["max"]
+                us("p50"),
+                us("p99"),
+                us("max")
             );
         }
     }
@@ -570,7 +573,7 @@ fn print_summary(summary: &RunSummary, outcome: &Watched) {
         Some(why) => println!(
             "NOT FULLY RECORDED: {why} (file {}); exit code {} unless the run failed otherwise",
             summary.files.mcap.display(),
-            exit::NOT_RECORDED
+            exit::Exit::NotRecorded
         ),
     }
 }

@@ -41,7 +41,7 @@ pub enum Role {
     Controller(controller::cli::ControllerArgs),
     /// The recorder process, and tools to inspect and verify recordings.
     Recorder(recorder::cli::RecorderArgs),
-    /// Regenerate the tables and plots under docs/results/ (issue 7).
+    /// Regenerate the tables and plots under docs/results/ (k_aux and the MPC from fixed initial states).
     Experiments(experiments::ExperimentsArgs),
     /// Republish a recording's states to a controller and compare its commands (docs/replay.md).
     Replay(replay::ReplayArgs),
@@ -114,9 +114,9 @@ pub fn main_with(registry: Registry) -> ExitCode {
             // clap prints help/version to stdout with exit 0, usage errors with 2.
             let _ = error.print();
             return ExitCode::from(if error.use_stderr() {
-                exit::BAD_INPUT
+                exit::Exit::BadInput
             } else {
-                0
+                exit::Exit::Success
             });
         }
     };
@@ -184,7 +184,7 @@ where
     match role {
         Role::Sim(args) => sim::run_for(system, args, None),
         _ => Err(exit::bad_input(format!(
-            "model '{}': this role is not generic over the model yet (issue 14, step 3)",
+            "model '{}': this role runs only the built-in unicycle so far (a registered system runs `sim`)",
             system.name()
         ))),
     }

@@ -315,11 +315,11 @@ where
         print_summary(&report);
     }
     Ok(ExitCode::from(if report.left_x {
-        exit::LEFT_X
+        exit::Exit::LeftX
     } else if report.reached {
-        exit::SUCCESS
+        exit::Exit::Success
     } else {
-        exit::NOT_REACHED
+        exit::Exit::NotReached
     }))
 }
 

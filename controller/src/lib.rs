@@ -2,6 +2,7 @@
 //! (`k_aux`, and the MPC over bang–bang strategies) as a library with no IPC,
 //! and the `controller` process around them ([`cli`]).
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod cli;
 pub mod node;

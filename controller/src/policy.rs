@@ -7,12 +7,12 @@
 //! process go through this type, so they decide identically.
 
 use crate::solver::{
-    SolveError, SolveResult, Solver, SolverModel, SolverSettings, SolverSetupError,
+    SolveError, SolveResult, SolveStatus, Solver, SolverModel, SolverSettings, SolverSetupError,
 };
 use serde::{Deserialize, Serialize};
+use shared::contract::SolveStatusWord;
 use shared::model::{k_aux, Control, State};
 use shared::unicycle::{CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
-use std::borrow::Cow;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -71,9 +71,8 @@ pub struct SolveSummary {
     pub value_kaux: f64,
     /// Wall time of the solve, microseconds.
     pub solve_time_us: f64,
-    /// The solver status, as a short name ([`crate::solver::SolveStatus::name`];
-    /// borrowed, so that a decision allocates nothing).
-    pub status: Cow<'static, str>,
+    /// The solver status, as the contract's word for it ([`status_word`]).
+    pub status: SolveStatusWord,
 }
 
 /// The control to hold over the next interval, and how it was found.
@@ -88,34 +87,22 @@ pub struct Decision<const M: usize> {
 /// A policy cannot decide for this state or could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PolicyError {
-    /// A state component is NaN or infinite.
-    #[error("state component {index} = {value} is not finite")]
-    NonFiniteState {
-        /// Which component.
-        index: usize,
-        /// Its value.
-        value: f64,
-    },
-    /// The state is outside `X`.
-    #[error("state {state:?} is outside the state constraint X")]
-    OutsideStateConstraint {
-        /// The state.
-        state: Vec<f64>,
-    },
-    /// The requested policy is not available.
-    #[error("policy {0:?} is not available in this build")]
-    Unavailable(PolicyKind),
+    /// The state cannot be decided on (not finite, or outside `X`): the
+    /// same check for `k_aux` as for the solver.
+    #[error(transparent)]
+    State(#[from] SolveError),
     /// The MPC solver could not be built from this configuration.
-    #[error("building the MPC solver: {0}")]
+    #[error("building the MPC solver")]
     SolverSetup(#[from] SolverSetupError),
 }
 
-impl From<SolveError> for PolicyError {
-    fn from(error: SolveError) -> Self {
-        match error {
-            SolveError::NonFiniteState { index, value } => Self::NonFiniteState { index, value },
-            SolveError::OutsideStateConstraint { state } => Self::OutsideStateConstraint { state },
-        }
+/// The contract's word ([`SolveStatusWord`]) for how a solve ended.
+pub fn status_word(status: &SolveStatus) -> SolveStatusWord {
+    match status {
+        SolveStatus::Optimal => SolveStatusWord::Optimal,
+        SolveStatus::Bounded { .. } => SolveStatusWord::Bounded,
+        SolveStatus::Infeasible => SolveStatusWord::Infeasible,
+        SolveStatus::DeadlineReached => SolveStatusWord::DeadlineReached,
     }
 }
 
@@ -190,15 +177,17 @@ where
     /// The control to hold over `[t_i, t_i + δ)` given the sampled `x(t_i)`.
     pub fn decide(&mut self, x: &State<N>) -> Result<Decision<M>, PolicyError> {
         if let Some((index, value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(PolicyError::NonFiniteState {
+            return Err(SolveError::NonFiniteState {
                 index,
                 value: *value,
-            });
+            }
+            .into());
         }
         if !self.design.satisfies_state_constraint(x) {
-            return Err(PolicyError::OutsideStateConstraint {
+            return Err(SolveError::OutsideStateConstraint {
                 state: x.iter().copied().collect(),
-            });
+            }
+            .into());
         }
         let Some(solver) = self.solver.as_mut() else {
             return Ok(Decision {
@@ -214,7 +203,7 @@ where
                 value: result.value,
                 value_kaux: result.value_kaux,
                 solve_time_us: result.solve_time_us,
-                status: Cow::Borrowed(result.status.name()),
+                status: status_word(&result.status),
             }),
         })
     }

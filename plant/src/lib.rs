@@ -12,6 +12,7 @@
 //! every command; [`stats`] is what it reports; [`cli`] is the process entry
 //! point.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod cli;
 pub mod command_check;

@@ -3,6 +3,7 @@
 //! `plant --stats FILE` for the launcher's summary and the IPC bench.
 
 use serde::Serialize;
+use shared::exit::Exit;
 
 /// Percentiles of a set of durations, microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -51,11 +52,11 @@ pub enum Outcome {
 impl Outcome {
     /// The plant process's exit code: 0 Θ reached, 4 left X, 3 time limit
     /// or stopped by a signal.
-    pub fn exit_code(self) -> u8 {
+    pub fn exit_code(self) -> Exit {
         match self {
-            Outcome::Reached => 0,
-            Outcome::LeftX => 4,
-            Outcome::TimeLimit | Outcome::Interrupted => 3,
+            Outcome::Reached => Exit::Success,
+            Outcome::LeftX => Exit::LeftX,
+            Outcome::TimeLimit | Outcome::Interrupted => Exit::NotReached,
         }
     }
 }

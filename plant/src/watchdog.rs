@@ -1,5 +1,5 @@
 //! The plant's watchdog: which control to hold over the next interval when
-//! commands are late, missing or rejected (issue 6, item 1).
+//! commands are late, missing or rejected.
 //!
 //! Rule (also in `docs/plant-contract.md`): the plant holds the newest
 //! accepted command. That command is *fresh* while the sample it answers,

@@ -37,7 +37,7 @@ fn samples(k: u64, delta: f64) -> (StateSample, Command, Diagnostics, GroundTrut
         let base = i * STATE_CAPACITY;
         diagnostics.prediction[base..base + 3].copy_from_slice(&[x * 0.9, y * 0.9, theta]);
     }
-    diagnostics.set_solve_status("converged");
+    diagnostics.set_solve_status(shared::contract::SolveStatusWord::Optimal);
     let truth =
         GroundTruth::new(k, t, &[0.1], &[1.0, -1.0], 0.01).unwrap_or_else(|_| unreachable!());
     (state, command, diagnostics, truth)

@@ -14,13 +14,11 @@ use crate::{foxglove::LogLevel, inspect, recover, scan, verify};
 use anyhow::Context;
 use clap::{Args, Subcommand};
 use shared::contract::{EventCode, EventLevel, ServiceNames};
+use shared::exit::Exit;
 use shared::scenario::Scenario;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-
-/// Exit code for bad input (same as the binary's `exit::BAD_INPUT`).
-const BAD_INPUT: u8 = 2;
 
 /// Command-line arguments of the `recorder`.
 #[derive(Debug, Clone, Args)]
@@ -104,7 +102,7 @@ pub fn run(args: RecorderArgs) -> anyhow::Result<ExitCode> {
         RecorderCommand::Inspect { file } => {
             let scan = scan::scan_file(&file)?;
             print!("{}", inspect::report(&file.display().to_string(), &scan));
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
         RecorderCommand::Verify { file } => {
             let scan = scan::scan_file(&file)?;
@@ -114,22 +112,23 @@ pub fn run(args: RecorderArgs) -> anyhow::Result<ExitCode> {
                 verify::report(&file.display().to_string(), &scan, &verdict)
             );
             Ok(if verdict.passed() {
-                ExitCode::SUCCESS
+                Exit::Success
             } else {
-                ExitCode::FAILURE
-            })
+                Exit::Failure
+            }
+            .into())
         }
         RecorderCommand::Recover { input, output } => {
             let recovered = recover::recover(&input, &output)?;
             print!("{}", recovered.report(&input, &output));
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success.into())
         }
     }
 }
 
 fn bad_input(message: impl std::fmt::Display) -> anyhow::Result<ExitCode> {
     eprintln!("error: {message}");
-    Ok(ExitCode::from(BAD_INPUT))
+    Ok(Exit::BadInput.into())
 }
 
 fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
@@ -259,7 +258,7 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
             // take any error for one caused by the signal and exit 143,
             // while this is a failure of the recording (exit 1).
             eprintln!("error: recorder for run '{}': {text}", args.run_id);
-            return Ok(ExitCode::FAILURE);
+            return Ok(Exit::Failure.into());
         }
     };
     let mut summary = format!("recorder: wrote {}", output.display());
@@ -274,5 +273,5 @@ fn record(args: RecordArgs) -> anyhow::Result<ExitCode> {
     }
     summary.push_str(&format!("; {} flushes", writes.flushes));
     eprintln!("{summary}");
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success.into())
 }

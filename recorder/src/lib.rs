@@ -11,6 +11,7 @@
 //! [`inspect`] and [`verify`] read a file back, [`recover`] rebuilds a truncated one; [`read`] gives its samples and commands
 //! back as payloads (for `replay`). See `docs/recording.md`.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod cli;
 pub mod clock;

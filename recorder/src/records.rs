@@ -466,23 +466,12 @@ pub fn ground_truth_json(truth: &GroundTruth, out: &mut Vec<u8>) -> Result<(), D
 
 /// The name of an [`EventSource`] value.
 pub fn source_name(source: u32) -> &'static str {
-    match source {
-        s if s == EventSource::Plant as u32 => "plant",
-        s if s == EventSource::Controller as u32 => "controller",
-        s if s == EventSource::Recorder as u32 => "recorder",
-        s if s == EventSource::Launcher as u32 => "launcher",
-        _ => "unknown",
-    }
+    EventSource::name_of(source)
 }
 
 /// The name of an [`EventLevel`] value.
 pub fn level_name(level: u32) -> &'static str {
-    match level {
-        l if l == EventLevel::Info as u32 => "info",
-        l if l == EventLevel::Warn as u32 => "warn",
-        l if l == EventLevel::Error as u32 => "error",
-        _ => "unknown",
-    }
+    EventLevel::name_of(level)
 }
 
 /// `/events`.

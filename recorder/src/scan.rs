@@ -410,11 +410,8 @@ fn event_note(data: &[u8], log_time: u64) -> Option<RunNote> {
             })
         }
         "stopping" if event.source == "controller" => {
-            // "controller stopping: D decided, R rejected, S skipped"
-            let words: Vec<&str> = event.text.split_whitespace().collect();
-            let at = words.iter().position(|w| w.starts_with("skipped"))?;
-            let count = words.get(at.checked_sub(1)?)?.parse().ok()?;
-            Some(RunNote::ControllerSkipped(count))
+            let counts = shared::contract::ControllerCounters::from_stopping_text(&event.text)?;
+            Some(RunNote::ControllerSkipped(counts.skipped))
         }
         _ => None,
     }

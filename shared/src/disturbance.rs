@@ -6,6 +6,7 @@
 //! plant, a replay, or a plant written in another language reproduces the
 //! same sequence from the sample number alone.
 
+use crate::rng::{splitmix64, unit_from_bits};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -95,19 +96,10 @@ impl DisturbanceSpec {
     }
 }
 
-/// SplitMix64 finaliser.
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// A uniform number in `[0, 1)` from `(seed, index)`:
 /// `splitmix64(seed ⊕ splitmix64(index)) >> 11` scaled by `2⁻⁵³`.
 pub fn unit_interval(seed: u64, index: u64) -> f64 {
-    let bits = splitmix64(seed ^ splitmix64(index)) >> 11;
-    bits as f64 * (1.0 / (1u64 << 53) as f64)
+    unit_from_bits(splitmix64(seed ^ splitmix64(index)))
 }
 
 #[cfg(test)]

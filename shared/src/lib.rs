@@ -11,17 +11,30 @@
 //! * [`unicycle`]: the worked example of Section VI, as printed and as
 //!   corrected (see `docs/paper-deviations.md`);
 //! * [`disturbance`]: the disturbance signals a simulated plant applies;
-//! * [`angle`]: wrapping helpers, because every heading is kept in `[−π, π)`.
+//! * [`angle`]: wrapping helpers, because every heading is kept in `[−π, π)`;
+//! * [`contract`]: what the processes exchange over iceoryx2 — payloads,
+//!   service names, QoS, events, the handshake, liveness, and the ports
+//!   that open them (also the Python module generated from them);
+//! * [`scenario`]: one run's configuration as one validated value (TOML
+//!   file, flags, defaults), which every process reads;
+//! * [`exit`]: the exit codes of every process;
+//! * [`rng`]: the seeded generator (SplitMix64) of the simulated
+//!   disturbance and of the tests;
+//! * [`realtime`]: real-time scheduling options of a role process.
 //!
-//! Everything here is pure and allocation-free: the solver calls it in its
-//! hot loop, the plant calls it once per sample.
+//! The model math ([`model`], [`integrate`], [`unicycle`], [`angle`],
+//! [`disturbance`]) is pure and allocation-free: the solver calls it in its
+//! hot loop, the plant calls it once per sample. The rest does I/O (iceoryx2,
+//! files, the OS) and allocates where it sets things up, not per sample.
 #![warn(missing_docs)]
 
 pub mod angle;
 pub mod contract;
 pub mod disturbance;
+pub mod exit;
 pub mod integrate;
 pub mod model;
 pub mod realtime;
+pub mod rng;
 pub mod scenario;
 pub mod unicycle;

@@ -30,6 +30,14 @@ pub type Control<const M: usize> = SVector<f64, M>;
 /// A disturbance value `d ∈ ℝ^P`.
 pub type Disturbance<const P: usize> = SVector<f64, P>;
 
+/// Largest control horizon `N_c` (intervals) the min–max solver accepts:
+/// its scenario tree has `levels^{N_c}` leaves, so anything larger cannot
+/// run every `δ`. The solver's settings check it
+/// (`controller::solver::MAX_CONTROL_STEPS` is this constant), and the
+/// scenario's limit is derived from it ([`crate::scenario::NC_MAX`]), so a
+/// run is refused up front instead of by the controller after start.
+pub const MAX_CONTROL_STEPS: usize = 6;
+
 /// What one interval of the dynamics produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome<const N: usize> {
@@ -120,30 +128,6 @@ impl<const M: usize, const N: usize> Lambda<M, N> {
     #[inline]
     pub fn affine_part(&self, x: &SVector<f64, N>) -> SVector<f64, M> {
         self.offset + self.gain * x
-    }
-
-    /// Row `j` of `Λ` as `[λ_{j,0}, λ_{j,1}, …, λ_{j,N}]`.
-    pub fn row(&self, j: usize) -> Vec<f64> {
-        let mut row = Vec::with_capacity(N + 1);
-        row.push(self.offset[j]);
-        row.extend((0..N).map(|i| self.gain[(j, i)]));
-        row
-    }
-
-    /// `Λ` as `M` rows of `N + 1` entries, the layout of eq. (11).
-    pub fn to_rows(&self) -> Vec<Vec<f64>> {
-        (0..M).map(|j| self.row(j)).collect()
-    }
-
-    /// Sets row `j` from `[λ_{j,0}, …, λ_{j,N}]`. Entries beyond `N + 1` are
-    /// ignored; missing ones are left unchanged.
-    pub fn set_row(&mut self, j: usize, row: &[f64]) {
-        if let Some(first) = row.first() {
-            self.offset[j] = *first;
-        }
-        for (i, value) in row.iter().skip(1).take(N).enumerate() {
-            self.gain[(j, i)] = *value;
-        }
     }
 }
 

@@ -21,14 +21,21 @@
 
 use crate::contract::{validate_run_id, LAMBDA_CAPACITY};
 use crate::disturbance::DisturbanceSpec;
+use crate::model::MAX_CONTROL_STEPS;
 use crate::unicycle::{Formulas, UnicycleParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// The largest `N_c` whose Λ fits [`crate::contract::Diagnostics`]
-/// (8 `f64`s per interval for the unicycle).
-pub const NC_MAX: usize = LAMBDA_CAPACITY / 8;
+/// The largest `N_c` a run accepts: the solver's limit
+/// ([`MAX_CONTROL_STEPS`]), and at most what fits Λ into
+/// [`crate::contract::Diagnostics`] (8 `f64`s per interval for the
+/// unicycle).
+pub const NC_MAX: usize = if MAX_CONTROL_STEPS < LAMBDA_CAPACITY / 8 {
+    MAX_CONTROL_STEPS
+} else {
+    LAMBDA_CAPACITY / 8
+};
 
 /// Longest accepted watchdog timeout, seconds. The watchdog exists to stop
 /// a robot that hears no fresh command; a timeout longer than this lets it

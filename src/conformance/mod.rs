@@ -1,13 +1,13 @@
 //! `minmax-mpc conformance`: does a plant follow the contract?
 //!
-//! A contract only our own plant follows is unproven (issue 12). This
+//! A contract only our own plant follows is unproven. This
 //! command takes the controller's and the launcher's side of one run —
 //! it announces a scenario of its own, answers the plant's samples from a
 //! fixed script ([`session`]) instead of an MPC, and watches the plant's
 //! node — then judges what it saw against each rule of
 //! `docs/plant-contract.md` ([`rules`]) and prints a pass/fail table with
 //! the reason for each failure. Exit code 0 when every rule passes,
-//! [`crate::exit::CONFORMANCE_FAILED`] when one fails.
+//! [`crate::exit::Exit::ConformanceFailed`] when one fails.
 //!
 //! `--plant external`: you start your plant with the printed run id (it
 //! reads everything else from the announcement). `--plant sim`: this
@@ -125,13 +125,10 @@ fn scenario(args: &ConformanceArgs, run_id: &str) -> anyhow::Result<Scenario> {
 
 /// Runs `minmax-mpc conformance`.
 pub fn run(args: ConformanceArgs) -> anyhow::Result<ExitCode> {
-    let run_id = args.run_id.clone().unwrap_or_else(|| {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
-        format!("conformance-{}-{nanos}", std::process::id())
-    });
+    let run_id = args
+        .run_id
+        .clone()
+        .unwrap_or_else(|| shared::contract::generated_run_id("conformance"));
     shared::contract::validate_run_id(&run_id)
         .map_err(|e| exit::bad_input(format!("--run-id '{run_id}': {e}")))?;
     let scenario = scenario(&args, &run_id)?;
@@ -185,9 +182,9 @@ pub fn run(args: ConformanceArgs) -> anyhow::Result<ExitCode> {
     }
     let failed = verdicts.iter().any(|(_, v)| matches!(v, Verdict::Fail(_)));
     Ok(ExitCode::from(if failed {
-        exit::CONFORMANCE_FAILED
+        exit::Exit::ConformanceFailed
     } else {
-        exit::SUCCESS
+        exit::Exit::Success
     }))
 }
 

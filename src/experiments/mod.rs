@@ -1,6 +1,6 @@
 //! `experiments`: regenerates every table and plot under `docs/results/`.
 //!
-//! Issue 7: a reader chooses a controller from pictures and tables, so one
+//! A reader chooses a controller from pictures and tables, so one
 //! command must rebuild all of them from the code. The command runs `k_aux`
 //! and the MPC (`N_c = 1, 2, 3`) from the fixed initial states of
 //! [`states::ALL`] under no disturbance, constant `±d_max` and a seeded
@@ -89,30 +89,21 @@ pub fn default_plan(quick: bool, t_max_s: Option<f64>) -> anyhow::Result<runs::P
 pub struct Outcome {
     /// Every run, in plan order.
     pub runs: Vec<Run>,
-    /// Policies that could not be built (skipped).
-    pub missing: Vec<PolicyLabel>,
     /// Files written, relative to the output directory.
     pub files: Vec<PathBuf>,
 }
 
 /// Runs `plan` and writes everything into `out`.
 pub fn run_plan(plan: &runs::Plan, out: &Path, adversary_study: bool) -> anyhow::Result<Outcome> {
-    let (available, missing) = runs::available_policies(plan.model, &plan.policies)?;
-    for policy in &missing {
-        eprintln!("note: {policy} is not available in this build; its rows are skipped");
-    }
-    let runs = runs::execute(plan, &available)?;
+    runs::check_policies(plan.model, &plan.policies)?;
+    let runs = runs::execute(plan, &plan.policies)?;
     let study = if adversary_study {
         adversary::study(plan)?
     } else {
         None
     };
-    let files = write::all(out, plan, &available, &missing, &runs, study.as_ref())?;
-    Ok(Outcome {
-        runs,
-        missing,
-        files,
-    })
+    let files = write::all(out, plan, &plan.policies, &runs, study.as_ref())?;
+    Ok(Outcome { runs, files })
 }
 
 /// Runs `experiments`.
@@ -144,20 +135,10 @@ fn print_summary(plan: &runs::Plan, outcome: &Outcome, out: &Path) {
         outcome.runs.len() / (plan.states.len() * plan.disturbances.len()).max(1)
     );
     let disturbance = DisturbanceSpec::None.to_string();
-    let policies: Vec<PolicyLabel> = plan
-        .policies
-        .iter()
-        .copied()
-        .filter(|p| !outcome.missing.contains(p))
-        .collect();
     print!(
         "{}",
-        table::aggregate_table(&policies, &[disturbance], &outcome.runs)
+        table::aggregate_table(&plan.policies, &[disturbance], &outcome.runs)
     );
-    if !outcome.missing.is_empty() {
-        let names: Vec<String> = outcome.missing.iter().map(|p| p.to_string()).collect();
-        println!("skipped (not available): {}", names.join(", "));
-    }
     println!(
         "wrote {} files under {}",
         outcome.files.len(),

@@ -6,7 +6,7 @@
 
 use super::states::InitialState;
 use crate::closed_loop::{run_traced, Trace};
-use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyError, PolicyKind};
+use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
 use shared::disturbance::DisturbanceSpec;
 use shared::unicycle::Unicycle;
 use std::fmt;
@@ -129,22 +129,14 @@ pub struct Run {
     pub wall_s: f64,
 }
 
-/// The policies of `requested` this build can construct (the MPC may be
-/// missing while it is being developed); the others are returned apart.
-pub fn available_policies(
-    model: Unicycle,
-    requested: &[PolicyLabel],
-) -> anyhow::Result<(Vec<PolicyLabel>, Vec<PolicyLabel>)> {
-    let mut available = Vec::new();
-    let mut missing = Vec::new();
+/// Builds every policy of `requested` once, so that a configuration the
+/// solver refuses fails before the first run, naming the policy.
+pub fn check_policies(model: Unicycle, requested: &[PolicyLabel]) -> anyhow::Result<()> {
     for policy in requested {
-        match Policy::new(model, policy.config()) {
-            Ok(_) => available.push(*policy),
-            Err(PolicyError::Unavailable(_)) => missing.push(*policy),
-            Err(error) => return Err(anyhow::anyhow!("building {policy}: {error}")),
-        }
+        Policy::new(model, policy.config())
+            .map_err(|error| anyhow::Error::new(error).context(format!("building {policy}")))?;
     }
-    Ok((available, missing))
+    Ok(())
 }
 
 /// Runs every (policy, state, disturbance) of the plan, printing one

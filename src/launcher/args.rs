@@ -158,7 +158,7 @@ pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
         }
         if nc > NC_MAX {
             return Err(bad_input(format!(
-                "--nc {nc}: at most {NC_MAX} intervals fit the diagnostics payload"
+                "--nc {nc}: at most {NC_MAX} intervals (the solver's limit)"
             )));
         }
         s.nc = nc;
@@ -198,18 +198,9 @@ pub fn resolve(args: &RunArgs) -> anyhow::Result<Scenario> {
         bad_input(format!("--{flag} (or key {} in --config): {e}", e.key))
     })?;
     if s.run_id.is_empty() {
-        s.run_id = generated_run_id();
+        s.run_id = shared::contract::generated_run_id("run");
     }
     Ok(s)
-}
-
-/// `run-<unix seconds>-<pid>`: unique on one host.
-fn generated_run_id() -> String {
-    let seconds = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    format!("run-{seconds}-{}", std::process::id())
 }
 
 /// Parses `ROLE=K` of `--cpu`.

@@ -57,26 +57,13 @@ impl WarningSummary {
         if self.first.len() < FIRST_WARNINGS {
             self.first.push(WarningEvent {
                 code: event.code_name(),
-                source: source_name(event.source),
-                level: if event.level >= EventLevel::Error as u32 {
-                    "error"
-                } else {
-                    "warn"
-                },
+                source: EventSource::name_of(event.source),
+                level: EventLevel::name_of(event.level),
                 t_s: event.time_s.is_finite().then_some(event.time_s),
                 sequence: event.sequence,
                 text: event.text().to_string(),
             });
         }
-    }
-}
-
-fn source_name(source: u32) -> &'static str {
-    match source {
-        s if s == EventSource::Plant as u32 => "plant",
-        s if s == EventSource::Controller as u32 => "controller",
-        s if s == EventSource::Recorder as u32 => "recorder",
-        _ => "launcher",
     }
 }
 
@@ -191,7 +178,7 @@ impl Progress {
         }
         self.warnings.add(event);
         if !self.quiet && self.warnings.total <= MAX_PRINTED_WARNINGS as u64 {
-            let source = source_name(event.source);
+            let source = EventSource::name_of(event.source);
             eprintln!("  [{source}] {}: {}", event.code_name(), event.text());
         }
     }

@@ -13,7 +13,7 @@
 //! first difference is where the behaviour changed, not a consequence of
 //! an earlier one. See `docs/replay.md`.
 //!
-//! Exit codes: 0 every compared command is equal, [`COMMANDS_DIFFER`] some
+//! Exit codes: 0 every compared command is equal, [`crate::exit::Exit::CommandsDiffer`] (5) some
 //! differ, 2 bad input (missing or unreadable file, not MCAP, no state or
 //! command channel, no controller configuration, bad flag), 1 anything
 //! else (the controller did not attach or answer, interrupted).
@@ -40,8 +40,6 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
-
-pub use crate::exit::COMMANDS_DIFFER;
 
 /// Who answers the replayed samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -96,7 +94,7 @@ pub struct ReplayArgs {
 }
 
 /// `minmax-mpc plant --replay FILE …` is `minmax-mpc replay FILE …`: the
-/// spelling of issue 7, kept as an alias so the plant's own flags stay as
+/// first spelling of the command, kept as an alias so the plant's own flags stay as
 /// they are. Any other command line is returned unchanged.
 pub fn plant_replay_alias(args: Vec<OsString>) -> Vec<OsString> {
     if args.get(1).is_some_and(|a| a == "plant") && args.get(2).is_some_and(|a| a == "--replay") {
@@ -115,13 +113,6 @@ fn seconds(flag: &str, value: f64) -> anyhow::Result<Duration> {
             "{flag} {value}: must be a positive number of seconds"
         )))
     }
-}
-
-fn generated_run_id() -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.subsec_nanos());
-    format!("replay-{}-{nanos}", std::process::id())
 }
 
 /// Runs `replay`.
@@ -152,7 +143,10 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             recorded.incomplete_reason.as_deref().unwrap_or("no footer")
         );
     }
-    let run_id = args.run_id.clone().unwrap_or_else(generated_run_id);
+    let run_id = args
+        .run_id
+        .clone()
+        .unwrap_or_else(|| shared::contract::generated_run_id("replay"));
     let overrides = peer::Overrides {
         policy: args.policy,
         nc: args.nc,
@@ -231,9 +225,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     // A closed pipe (`| head`) is the reader's choice, not a failure.
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
     Ok(ExitCode::from(if summary.identical {
-        crate::exit::SUCCESS
+        crate::exit::Exit::Success
     } else {
-        COMMANDS_DIFFER
+        crate::exit::Exit::CommandsDiffer
     }))
 }
 

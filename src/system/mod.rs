@@ -1,5 +1,5 @@
 //! One description of a system: everything the processes and tools need to
-//! know about a model (issue 14).
+//! know about a model.
 //!
 //! A [`System`] names a model, gives the names and units of its state,
 //! control and disturbance components, builds its design (a

@@ -6,7 +6,7 @@
 use crate::policy::{Decision, Policy, PolicyKind};
 use crate::solver::SolverModel;
 use shared::contract::{
-    Diagnostics, StateSample, LAMBDA_CAPACITY, PREDICTION_CAPACITY, STATE_CAPACITY,
+    Diagnostics, SolveStatusWord, StateSample, LAMBDA_CAPACITY, PREDICTION_CAPACITY, STATE_CAPACITY,
 };
 
 /// Writes what the policy reported for `sample` into `out` (Λ rows of
@@ -32,9 +32,9 @@ pub fn fill<D, const N: usize, const M: usize, const P: usize>(
             out.value = solve.value;
             out.value_kaux = solve.value_kaux;
             out.solve_time_us = solve.solve_time_us;
-            out.set_solve_status(&solve.status);
+            out.set_solve_status(solve.status);
         }
-        None => out.set_solve_status("kaux"),
+        None => out.set_solve_status(SolveStatusWord::Kaux),
     }
     let Some(result) = policy.last_solve() else {
         return;

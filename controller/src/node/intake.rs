@@ -14,7 +14,7 @@
 //!   gets a `STOP` first (`Superseded`). The property test at the bottom
 //!   checks this over random sample streams.
 //! * **A restart is a lower or equal sequence number from a new publisher
-//!   of a new plant node.** Issue 12: the old rule (any backwards number
+//!   of a new plant node.** The old rule (any backwards number
 //!   while a new plant node had just appeared) took a stale copy of sample
 //!   9 from the *same* plant, in its first ~200 ms, for a restart, decided
 //!   it and dropped the pending sample 10, which the lockstep plant then
@@ -287,7 +287,7 @@ mod tests {
         (answered, actions)
     }
 
-    /// Issue 12's deadlock: in a plant's first ~200 ms (a new plant node
+    /// The restart deadlock: in a plant's first ~200 ms (a new plant node
     /// has just appeared) a stale copy of sample 9 from the same plant
     /// followed sample 10; 9 was decided and 10 never answered.
     #[test]

@@ -75,16 +75,9 @@ impl ControllerPorts {
     }
 }
 
-/// Counters of one controller run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct ControllerCounters {
-    /// Samples answered with a decided command.
-    pub decided: u64,
-    /// Samples answered with a stop command because they were rejected.
-    pub rejected: u64,
-    /// Good samples not decided because a newer one was already queued.
-    pub skipped: u64,
-}
+/// Counters of one controller run (in the contract: its `stopping` event
+/// carries them, and `recorder verify` reads them back).
+pub use shared::contract::ControllerCounters;
 
 /// The controller: policy, ports and sample intake.
 pub struct Controller<
@@ -244,7 +237,7 @@ where
                 break;
             }
         }
-        // Issue 12: a final sample that arrived with the signal must still
+        // A final sample that arrived with the signal must still
         // get its answer, not a stop for the sample before it.
         self.drain(true)?;
         if let Some(last) = self.intake.last() {
@@ -259,10 +252,7 @@ where
             EventCode::Stopping,
             f64::NAN,
             u64::MAX,
-            &format!(
-                "controller stopping: {} decided, {} rejected, {} skipped",
-                self.counters.decided, self.counters.rejected, self.counters.skipped
-            ),
+            &self.counters.stopping_text(),
         );
         Ok(self.counters)
     }

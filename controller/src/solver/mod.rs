@@ -174,11 +174,6 @@ where
         &self.settings
     }
 
-    /// The design.
-    pub fn design(&self) -> &D {
-        &self.ctx.design
-    }
-
     /// The result of the most recent successful solve.
     pub fn last_result(&self) -> &SolveResult<N, M, P> {
         &self.result

@@ -13,9 +13,9 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Largest `N_c` the solver accepts: the scenario tree has
-/// `levels^{N_c}` leaves, so anything larger cannot run every `δ`.
-pub const MAX_CONTROL_STEPS: usize = 6;
+/// Largest `N_c` the solver accepts (defined in `shared`, where the
+/// scenario's limit is derived from it).
+pub use shared::model::MAX_CONTROL_STEPS;
 /// Largest number of disturbance levels per component.
 pub const MAX_LEVELS: usize = 9;
 /// Largest number of tail blocks.

@@ -69,6 +69,7 @@
 //!    the state as far as it is from `Θ`; with `Θ = 0.05 × 0.1` RSC5a fails
 //!    by `−1.1e-4` at `(−0.053, 0.03)`. `Θ = 0.1 × 0.2` passes.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod model;
 pub mod params;

@@ -13,6 +13,7 @@
 //! * [`robot`] and [`server`] — the robot process (`udp-robot`).
 //! * [`driver`] — the plant's driver (`udp-robot-plant`).
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod driver;
 pub mod protocol;

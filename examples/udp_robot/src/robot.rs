@@ -12,6 +12,7 @@
 //! Like real hardware it has its own watchdog: no command for
 //! `command_timeout` and it holds `u = 0`.
 
+use shared::rng::SplitMix64;
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_4, PI};
 use std::time::Duration;
 
@@ -174,29 +175,25 @@ impl Physics {
     }
 }
 
-/// A small seeded generator (SplitMix64) for losses and noise: no
-/// dependency, and the same seed gives the same impairments.
+/// A small seeded generator (`shared::rng::SplitMix64`) for losses and
+/// noise: the same seed gives the same impairments.
 #[derive(Debug, Clone)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
     /// A generator from `seed`.
     pub fn new(seed: u64) -> Self {
-        Self(seed)
+        Self(SplitMix64::new(seed))
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in `[0, 1)`.
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_unit()
     }
 
     /// `true` with probability `p`.

@@ -58,7 +58,7 @@ pub fn diagnostics(k: u64, delta: f64) -> Diagnostics {
         let s = state(k + i as u64, delta);
         d.prediction[i * STATE_CAPACITY..i * STATE_CAPACITY + 3].copy_from_slice(s.state());
     }
-    d.set_solve_status("converged");
+    d.set_solve_status(shared::contract::SolveStatusWord::Optimal);
     d
 }
 

@@ -1,4 +1,4 @@
-//! Lossless lockstep: the recorder's backpressure on the plant (issue 13).
+//! Lossless lockstep: the recorder's backpressure on the plant.
 //!
 //! In lockstep the plant runs as fast as the controller answers (13–21k
 //! samples/s inside Θ), faster than the recorder writes when the CPU is

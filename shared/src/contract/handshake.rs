@@ -2,7 +2,7 @@
 //! it will do, and the controller compares the two.
 //!
 //! Without it a plant had to guess δ, the mode, x0, t_max, Θ and X, and a
-//! plant that guessed wrong ended "reached" with no warning (issue 12). Now:
+//! plant that guessed wrong ended "reached" with no warning. Now:
 //!
 //! 1. The controller publishes a [`ScenarioAnnouncement`] on
 //!    `mmpc/<run_id>/scenario` (history 1, so a plant that starts later

@@ -1,4 +1,4 @@
-//! Peer liveness through iceoryx2's node registry (issue 6, item 2).
+//! Peer liveness through iceoryx2's node registry.
 //!
 //! A publisher keeps sending to a dead subscriber without an error, and
 //! silence alone cannot tell "slow" from "dead". iceoryx2 can: every node
@@ -262,7 +262,7 @@ impl Liveness {
         self.known.iter().map(|k| (k.role.as_str(), k.pid))
     }
 
-    /// Moves the periodic listing to a thread of its own (issue 16: listing
+    /// Moves the periodic listing to a thread of its own (listing
     /// the nodes takes milliseconds when the machine holds many nodes, and
     /// on a control loop's thread it delayed samples by as much). The
     /// thread lists every [`CHECK_INTERVAL`] and removes dead peers'

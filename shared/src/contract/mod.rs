@@ -44,14 +44,19 @@ mod payloads;
 pub mod ports;
 pub mod python;
 mod qos;
+mod solve_status;
 pub mod stale;
 
 #[cfg(test)]
 mod layout;
 
-pub use event::{Event, EventCode, EventLevel, EventSource, EVENT_TEXT_CAPACITY};
+pub use event::{
+    ControllerCounters, Event, EventCode, EventLevel, EventSource, EVENT_TEXT_CAPACITY,
+};
 pub use handshake::{PlantReport, ScenarioAnnouncement, CONTRACT_VERSION};
-pub use names::{validate_run_id, RunIdError, ServiceNames, RUN_ID_MAX_LEN, SERVICE_ROOT};
+pub use names::{
+    generated_run_id, validate_run_id, RunIdError, ServiceNames, RUN_ID_MAX_LEN, SERVICE_ROOT,
+};
 pub use payloads::{
     command_status, state_flags, Command, Diagnostics, DimensionError, GroundTruth, StateSample,
     CONTROL_CAPACITY, DISTURBANCE_CAPACITY, LAMBDA_CAPACITY, PREDICTION_CAPACITY,
@@ -61,3 +66,4 @@ pub use qos::{
     Qos, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, HANDSHAKE_QOS,
     RECORDER_PROGRESS_QOS, STATE_QOS,
 };
+pub use solve_status::SolveStatusWord;

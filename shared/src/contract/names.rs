@@ -57,6 +57,16 @@ pub fn validate_run_id(run_id: &str) -> Result<(), RunIdError> {
     Ok(())
 }
 
+/// A run id nobody passed: `<kind>-<unix seconds>-<pid>` (`run-…`,
+/// `replay-…`, `conformance-…`), unique on one host (one process starts
+/// one run) and sorted by start time in a directory listing.
+pub fn generated_run_id(kind: &str) -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format!("{kind}-{seconds}-{}", std::process::id())
+}
+
 /// The names of every service of one run. Each pub-sub service has an event
 /// service of the same name that its publisher notifies after each send.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -232,7 +232,8 @@ pub struct Diagnostics {
     /// state `i` at `prediction[i·STATE_CAPACITY ..][..state_dim]`; same
     /// units and frame as [`StateSample::state`].
     pub prediction: [f64; PREDICTION_CAPACITY * STATE_CAPACITY],
-    /// Solve status as UTF-8, zero-padded (e.g. `converged`, `kaux`).
+    /// Solve status as UTF-8, zero-padded: a [`super::SolveStatusWord`]
+    /// name (`kaux`, `optimal`, `bounded`, `infeasible`, `deadline_reached`).
     pub solve_status: [u8; SOLVE_STATUS_CAPACITY],
 }
 
@@ -257,16 +258,22 @@ impl Diagnostics {
         }
     }
 
-    /// Writes `status` into `solve_status`, truncated at a char boundary.
-    pub fn set_solve_status(&mut self, status: &str) {
+    /// Writes the name of `status` into `solve_status`.
+    pub fn set_solve_status(&mut self, status: super::SolveStatusWord) {
         self.solve_status = [0; SOLVE_STATUS_CAPACITY];
-        let bytes = truncate_utf8(status, SOLVE_STATUS_CAPACITY);
+        let bytes = truncate_utf8(status.name(), SOLVE_STATUS_CAPACITY);
         self.solve_status[..bytes.len()].copy_from_slice(bytes);
     }
 
-    /// The solve status text (invalid UTF-8 from a peer reads as "").
+    /// The solve status text as received (invalid UTF-8 from a peer reads
+    /// as "").
     pub fn solve_status(&self) -> &str {
         text_of(&self.solve_status)
+    }
+
+    /// The solve status, if the text is one of [`super::SolveStatusWord`]'s.
+    pub fn solve_status_word(&self) -> Option<super::SolveStatusWord> {
+        super::SolveStatusWord::from_name(self.solve_status())
     }
 
     /// Predicted state `i`, if `i < prediction_len`.
@@ -369,14 +376,5 @@ mod tests {
         let error = StateSample::new(0, 0.0, &[0.0; 9], 0).unwrap_err();
         assert_eq!(error.field, "state");
         assert_eq!(error.capacity, STATE_CAPACITY);
-    }
-
-    #[test]
-    fn solve_status_round_trips_and_truncates_at_char_boundary() {
-        let mut d = Diagnostics::empty(0, 0.0);
-        d.set_solve_status("converged");
-        assert_eq!(d.solve_status(), "converged");
-        d.set_solve_status(&"é".repeat(20));
-        assert_eq!(d.solve_status(), "é".repeat(16));
     }
 }

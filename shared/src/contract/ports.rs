@@ -9,11 +9,13 @@
 //! different settings.
 
 use super::Qos;
+use crate::exit::Exit;
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
@@ -56,20 +58,22 @@ pub enum PortOpenError {
     },
     /// The publish–subscribe service cannot be opened or created (e.g.
     /// `IncompatibleTypes` when a peer uses another payload layout).
-    #[error("publish-subscribe service '{name}' cannot be opened: {reason}")]
+    #[error("publish-subscribe service '{name}' cannot be opened")]
     PublishSubscribe {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
     },
     /// The event twin cannot be opened or created.
-    #[error("event service '{name}' cannot be opened: {reason}")]
+    #[error("event service '{name}' cannot be opened")]
     Event {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: EventOpenOrCreateError,
     },
     /// A port (publisher, subscriber, notifier, listener) cannot be created,
     /// e.g. because the service's maximum number of ports is reached.
@@ -96,20 +100,22 @@ pub enum PortIoError {
         reason: String,
     },
     /// `notify` failed.
-    #[error("notifying '{name}' failed: {reason}")]
+    #[error("notifying '{name}' failed")]
     Notify {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: NotifierNotifyError,
     },
     /// `receive` failed.
-    #[error("receiving on '{name}' failed: {reason}")]
+    #[error("receiving on '{name}' failed")]
     Receive {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ReceiveError,
     },
     /// A termination signal (SIGINT/SIGTERM) ended the wait; iceoryx2 has
     /// consumed it, so the caller must stop now rather than check again.
@@ -167,11 +173,12 @@ pub enum Termination {
 
 impl Termination {
     /// The conventional shell exit code: 128 + the signal number
-    /// (130 for SIGINT, 143 for SIGTERM).
-    pub fn exit_code(self) -> u8 {
+    /// ([`Exit::Interrupted`] 130 for SIGINT, [`Exit::Terminated`] 143 for
+    /// SIGTERM).
+    pub fn exit_code(self) -> Exit {
         match self {
-            Self::Interrupt => 130,
-            Self::Terminate => 143,
+            Self::Interrupt => Exit::Interrupted,
+            Self::Terminate => Exit::Terminated,
         }
     }
 }
@@ -190,7 +197,7 @@ fn fetch_termination() -> Option<Termination> {
         _ => None,
     };
     if let Some(signal) = received {
-        TERMINATION_RECEIVED.store(signal.exit_code() - 128, Ordering::Relaxed);
+        TERMINATION_RECEIVED.store(signal.exit_code().code() - 128, Ordering::Relaxed);
     }
     received
 }
@@ -222,11 +229,11 @@ pub fn termination_received() -> Option<Termination> {
     if let Some(signal) = fetch_termination() {
         return Some(signal);
     }
-    match TERMINATION_RECEIVED.load(Ordering::Relaxed) {
-        2 => Some(Termination::Interrupt),
-        15 => Some(Termination::Terminate),
-        _ => None,
-    }
+    [Termination::Interrupt, Termination::Terminate]
+        .into_iter()
+        .find(|signal| {
+            signal.exit_code().code() - 128 == TERMINATION_RECEIVED.load(Ordering::Relaxed)
+        })
 }
 
 /// A termination signal (SIGINT/SIGTERM) reached this process. iceoryx2's
@@ -301,9 +308,9 @@ where
         ) => Some(Stuck::Abandoned),
         _ => None,
     };
-    retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::PublishSubscribe {
+    retry_if_half_created(name, open, hangs).map_err(|source| PortOpenError::PublishSubscribe {
         name: name.to_string(),
-        reason: reason(e),
+        source,
     })
 }
 
@@ -375,9 +382,9 @@ pub fn open_event(
         }
         _ => None,
     };
-    retry_if_half_created(name, open, hangs).map_err(|e| PortOpenError::Event {
+    retry_if_half_created(name, open, hangs).map_err(|source| PortOpenError::Event {
         name: name.to_string(),
-        reason: reason(e),
+        source,
     })
 }
 
@@ -434,9 +441,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
         self.notifier
             .notify()
             .map(|_| ())
-            .map_err(|e| PortIoError::Notify {
+            .map_err(|source| PortIoError::Notify {
                 name: self.name.clone(),
-                reason: reason(e),
+                source,
             })
     }
 
@@ -500,9 +507,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     pub fn receive(&self) -> Result<Option<T>, PortIoError> {
         match self.subscriber.receive() {
             Ok(sample) => Ok(sample.map(|s| *s.payload())),
-            Err(e) => Err(PortIoError::Receive {
+            Err(source) => Err(PortIoError::Receive {
                 name: self.name.clone(),
-                reason: reason(e),
+                source,
             }),
         }
     }
@@ -513,9 +520,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     pub fn receive_with_origin(&self) -> Result<Option<(T, u128)>, PortIoError> {
         match self.subscriber.receive() {
             Ok(sample) => Ok(sample.map(|s| (*s.payload(), s.header().publisher_id().value()))),
-            Err(e) => Err(PortIoError::Receive {
+            Err(source) => Err(PortIoError::Receive {
                 name: self.name.clone(),
-                reason: reason(e),
+                source,
             }),
         }
     }
@@ -544,7 +551,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// aside). Returns [`PortIoError::Terminated`] when a termination signal
     /// ended the wait (the signal is consumed, see [`termination_signal`]).
     ///
-    /// Issue 16: this used to build an iceoryx2 WaitSet (an epoll instance,
+    /// This used to build an iceoryx2 WaitSet (an epoll instance,
     /// attach, wait, detach, close) on every call, i.e. on every sample;
     /// one `ppoll` on the socket is the same wait with one system call.
     pub fn wait_precise(&self, timeout: Duration) -> Result<(), PortIoError> {

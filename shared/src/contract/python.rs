@@ -325,28 +325,28 @@ pub fn python_module() -> Result<String, LayoutError> {
             ("OTHER", plant_kind::OTHER),
         ],
     );
+    let upper = |pairs: &mut dyn Iterator<Item = (&'static str, u32)>| -> Vec<(String, u32)> {
+        pairs
+            .map(|(name, value)| (name.to_uppercase(), value))
+            .collect()
+    };
+    let sources = upper(&mut EventSource::ALL.iter().map(|s| (s.name(), *s as u32)));
+    let sources: Vec<(&str, u32)> = sources.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     int_class(
         &mut out,
         "EventSource",
         "enum.IntEnum",
         "Values of Event.source.",
-        &[
-            ("PLANT", EventSource::Plant as u32),
-            ("CONTROLLER", EventSource::Controller as u32),
-            ("RECORDER", EventSource::Recorder as u32),
-            ("LAUNCHER", EventSource::Launcher as u32),
-        ],
+        &sources,
     );
+    let levels = upper(&mut EventLevel::ALL.iter().map(|l| (l.name(), *l as u32)));
+    let levels: Vec<(&str, u32)> = levels.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     int_class(
         &mut out,
         "EventLevel",
         "enum.IntEnum",
         "Values of Event.level.",
-        &[
-            ("INFO", EventLevel::Info as u32),
-            ("WARN", EventLevel::Warn as u32),
-            ("ERROR", EventLevel::Error as u32),
-        ],
+        &levels,
     );
     let codes: Vec<(String, u32)> = EventCode::ALL
         .iter()
@@ -367,7 +367,8 @@ pub fn python_module() -> Result<String, LayoutError> {
         .collect();
     let _ = writeln!(
         out,
-        "\n\n# A STOP with one of these reasons: the controller refuses the run (launcher exit 6).\nREFUSAL_CODES = frozenset({{{}}})",
+        "\n\n# A STOP with one of these reasons: the controller refuses the run (launcher exit {}).\nREFUSAL_CODES = frozenset({{{}}})",
+        crate::exit::Exit::ContractMismatch.code(),
         refusals.join(", ")
     );
 

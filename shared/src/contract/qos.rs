@@ -26,66 +26,45 @@ pub struct Qos {
     pub max_listeners: usize,
 }
 
-/// Plant state samples: one publisher (the plant), readers are the
-/// controller, the recorder, the launcher and tools. History 1 so a
-/// controller that starts after the plant still sees the current sample.
-/// The buffer is large so the recorder loses nothing during an MCAP flush
-/// (1024 samples ≈ 10 s at the default δ).
-pub const STATE_QOS: Qos = Qos {
-    history_size: 1,
+/// What the data services share: a 1024-sample buffer per subscriber (the
+/// recorder loses nothing during an MCAP flush: ≈ 10 s of states at the
+/// default δ), one publisher plus a restarted one, and room for the run's
+/// readers (controller, recorder, launcher, tools).
+const DATA_QOS: Qos = Qos {
+    history_size: 0,
     subscriber_max_buffer_size: 1024,
     max_publishers: 2,
     max_subscribers: 8,
     max_nodes: 12,
     max_notifiers: 4,
     max_listeners: 8,
+};
+
+/// Plant state samples: one publisher (the plant), readers are the
+/// controller, the recorder, the launcher and tools. History 1 so a
+/// controller that starts after the plant still sees the current sample.
+pub const STATE_QOS: Qos = Qos {
+    history_size: 1,
+    ..DATA_QOS
 };
 
 /// Controller commands: one publisher (the controller), readers are the
 /// plant, the recorder and tools. No history: a command answers one
 /// sample and must never reach a plant that did not ask for it.
-pub const COMMAND_QOS: Qos = Qos {
-    history_size: 0,
-    subscriber_max_buffer_size: 1024,
-    max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 12,
-    max_notifiers: 4,
-    max_listeners: 8,
-};
+pub const COMMAND_QOS: Qos = DATA_QOS;
 
 /// Controller diagnostics (one per answered sample).
-pub const DIAGNOSTICS_QOS: Qos = Qos {
-    history_size: 0,
-    subscriber_max_buffer_size: 1024,
-    max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 12,
-    max_notifiers: 4,
-    max_listeners: 8,
-};
+pub const DIAGNOSTICS_QOS: Qos = DATA_QOS;
 
 /// Plant ground truth (the disturbance actually applied; a real plant does
 /// not publish it).
-pub const GROUND_TRUTH_QOS: Qos = Qos {
-    history_size: 0,
-    subscriber_max_buffer_size: 1024,
-    max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 12,
-    max_notifiers: 4,
-    max_listeners: 8,
-};
+pub const GROUND_TRUTH_QOS: Qos = DATA_QOS;
 
 /// Events and log lines; every process may publish.
 pub const EVENTS_QOS: Qos = Qos {
-    history_size: 0,
-    subscriber_max_buffer_size: 1024,
     max_publishers: 8,
-    max_subscribers: 8,
-    max_nodes: 12,
     max_notifiers: 8,
-    max_listeners: 8,
+    ..DATA_QOS
 };
 
 /// The scenario announcement and the plant report (the handshake): history
@@ -93,11 +72,7 @@ pub const EVENTS_QOS: Qos = Qos {
 pub const HANDSHAKE_QOS: Qos = Qos {
     history_size: 1,
     subscriber_max_buffer_size: 16,
-    max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 12,
-    max_notifiers: 4,
-    max_listeners: 8,
+    ..DATA_QOS
 };
 
 /// The recorder's progress (one `u64`, the newest state sequence it has
@@ -106,9 +81,5 @@ pub const HANDSHAKE_QOS: Qos = Qos {
 pub const RECORDER_PROGRESS_QOS: Qos = Qos {
     history_size: 1,
     subscriber_max_buffer_size: 4,
-    max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 12,
-    max_notifiers: 4,
-    max_listeners: 8,
+    ..DATA_QOS
 };
