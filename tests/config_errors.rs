@@ -217,6 +217,45 @@ fn run_rejects_bad_flag_values_naming_flag_and_value() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The first `N_c` above the limit is refused before anything starts, by
+/// flag and by file, also with the MPC (whose solver has the tighter limit:
+/// a limit that only the payload set let `--nc 7` start a run whose
+/// controller then exited 2 and the launcher 1).
+#[test]
+fn the_first_nc_above_the_limit_is_refused_up_front() {
+    let limit = shared::scenario::NC_MAX;
+    assert!(limit <= shared::model::MAX_CONTROL_STEPS);
+    let first_invalid = (limit + 1).to_string();
+    let id = run_id("cfg-nc-limit");
+    let dir = temp_dir(&id);
+    let output_dir = dir.join("runs");
+    let out_dir = output_dir.to_str().unwrap();
+    for policy in ["kaux", "mpc"] {
+        let base = [
+            "run", "--mode", "lockstep", "--policy", policy, "--t-max", "0.3",
+        ];
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--nc", &first_invalid, "--output-dir", out_dir, "--quiet"]);
+        assert_bad_input(
+            &format!("--nc {first_invalid} --policy {policy}"),
+            &minmax(&args),
+            &["--nc", &first_invalid, &limit.to_string()],
+        );
+        let path = dir.join("nc.toml");
+        std::fs::write(&path, format!("nc = {first_invalid}")).unwrap();
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--config", path.to_str().unwrap(), "--output-dir", out_dir]);
+        args.push("--quiet");
+        assert_bad_input(
+            &format!("nc = {first_invalid} --policy {policy}"),
+            &minmax(&args),
+            &["nc", &first_invalid],
+        );
+    }
+    assert!(!output_dir.exists(), "a refused N_c must not start a run");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn an_unclosed_toml_value_quotes_the_line_that_opened_it() {
     let id = run_id("cfg-open");

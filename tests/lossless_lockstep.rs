@@ -1,4 +1,4 @@
-//! Issue 13: fast lockstep under CPU load records every sample.
+//! Lossless lockstep: fast lockstep under CPU load records every sample.
 //!
 //! The plant runs lockstep inside Θ with `--ignore-target` (13–21k
 //! samples/s on a quiet machine), two busy-loop threads load both cores and

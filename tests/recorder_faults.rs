@@ -1,6 +1,6 @@
 //! A recorder that dies or cannot write, through the real binaries: the
 //! run must say so in its summary, its JSON (`"recorded": false` and
-//! `"recording_error"`) and its exit code (7, `exit::NOT_RECORDED`), and
+//! `"recording_error"`) and its exit code (7, `Exit::NotRecorded`), and
 //! nothing may panic or die of SIGXFSZ. A file cut short by a SIGKILL is
 //! recovered by `recorder recover` into one the independent Python `mcap`
 //! reader opens with its seeking reader, holding every message its

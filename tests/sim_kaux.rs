@@ -1,4 +1,4 @@
-//! k_aux in the single-process closed loop (issue 2 acceptance): from a grid
+//! k_aux in the single-process closed loop (its acceptance test): from a grid
 //! of at least 200 states covering X0 the corrected formulas reach Θ within
 //! 6 s under every disturbance and never leave X; the literal formulas fail.
 

@@ -1,5 +1,5 @@
-//! `sim --policy mpc` in the single-process closed loop (issue 3
-//! acceptance): from the grid of `tests/sim_kaux.rs` (r = R included, all
+//! `sim --policy mpc` in the single-process closed loop (its
+//! acceptance test): from the grid of `tests/sim_kaux.rs` (r = R included, all
 //! headings) N_c = 1 and 2 reach Θ under none, const:±0.2 and random:7,
 //! never leave X, never return V > V(0), and cost no more than k_aux on the
 //! same run in the large majority of states.

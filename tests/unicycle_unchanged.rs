@@ -1,5 +1,5 @@
 //! The unicycle's outputs do not change when the chain is made generic over
-//! the model (issue 14, part 1): `sim --json` reports, a lockstep
+//! the model: `sim --json` reports, a lockstep
 //! three-process run's launcher report, and every recorded message of that
 //! run, field names included, equal the golden files captured from main
 //! before the change (commit 271a4b3) under `tests/golden/unicycle/`.

@@ -76,6 +76,39 @@ pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
     wait_status(child, timeout).code().unwrap_or(-1)
 }
 
+/// `run --plant external` in `mode` with the k_aux policy, its run
+/// directory under `dir` and a JSON summary on stdout; `extra` flags are
+/// appended (e.g. `--x0`). The launcher waits for a plant of run `id`.
+pub fn external_launcher(id: &str, dir: &std::path::Path, mode: &str, extra: &[&str]) -> Child {
+    let mut args = vec![
+        "run",
+        "--plant",
+        "external",
+        "--mode",
+        mode,
+        "--policy",
+        "kaux",
+        "--run-id",
+        id,
+        "--output-dir",
+        dir.to_str().expect("a UTF-8 temp dir"),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    spawn(&args)
+}
+
+/// A turn for a realtime run: the tests of one binary run in parallel
+/// threads, and a realtime plant's deadlines (what such a test looks at)
+/// would otherwise be loaded by the other tests' processes. Hold the guard
+/// for the whole run.
+pub fn realtime_turn() -> std::sync::MutexGuard<'static, ()> {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // A panicking test poisons the lock; the next one may still run.
+    TURN.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Waits until `cond` holds, sleeping between checks; panics after `timeout`.
 pub fn wait_until(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
     let deadline = Instant::now() + timeout;
