@@ -1,4 +1,4 @@
-//! The handshake and the plant faults of issue 12, each against the real
+//! The handshake and the plant faults it exists for, each against the real
 //! binaries: a plant with the wrong δ, the wrong mode or a false Θ claim is
 //! refused with a named error (exit 6, never "reached"); a plant that dies
 //! ends the run within the stated grace (exit 1, `plant_lost`); a realtime
@@ -30,30 +30,15 @@ fn python_plant(id: &str, extra: &[&str]) -> Child {
         .unwrap()
 }
 
-fn launcher(id: &str, dir: &std::path::Path, mode: &str) -> Child {
-    spawn(&[
-        "run",
-        "--plant",
-        "external",
-        "--mode",
-        mode,
-        "--policy",
-        "kaux",
-        "--run-id",
-        id,
-        "--output-dir",
-        dir.to_str().unwrap(),
-        "--json",
-    ])
-}
-
 /// Runs the Python plant with `extra` flags under a launcher in `mode`;
 /// returns the launcher's exit code, its JSON summary and the elapsed time.
 fn run_pair(test: &str, mode: &str, extra: &[&str]) -> (Option<i32>, serde_json::Value, Child) {
     let id = run_id(test);
     let dir = temp_dir(&id);
     let plant = python_plant(&id, extra);
-    let output = launcher(&id, &dir, mode).wait_with_output().unwrap();
+    let output = external_launcher(&id, &dir, mode, &[])
+        .wait_with_output()
+        .unwrap();
     let summary = serde_json::from_slice(&output.stdout).unwrap_or_default();
     let _ = std::fs::remove_dir_all(&dir);
     (output.status.code(), summary, plant)
@@ -82,7 +67,7 @@ fn a_lockstep_plant_under_a_realtime_run_is_refused() {
     let _ = plant.wait();
 }
 
-/// Issue 12: a plant that guessed Θ flagged IN_TARGET at θ = −0.6 and the
+/// Before the handshake, a plant that guessed Θ flagged IN_TARGET at θ = −0.6 and the
 /// run ended "reached". Now the claim is checked against Θ.
 #[test]
 fn a_false_target_claim_is_refused_not_reached() {
@@ -92,14 +77,14 @@ fn a_false_target_claim_is_refused_not_reached() {
     let _ = plant.wait();
 }
 
-/// Issue 12: a dead plant ended the run only at the wall-clock limit
+/// Without liveness, a dead plant ended the run only at the wall-clock limit
 /// (32.7 s realtime, 398 s lockstep). Now within the grace.
 #[test]
 fn a_dead_plant_ends_the_run_within_the_grace() {
     let id = run_id("hs-dead");
     let dir = temp_dir(&id);
     let mut plant = python_plant(&id, &["--hang-at", "5"]);
-    let launcher = launcher(&id, &dir, "lockstep");
+    let launcher = external_launcher(&id, &dir, "lockstep", &[]);
     let names = ServiceNames::new(&id).unwrap();
     let node = create_node("test-watcher").unwrap();
     let states = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
@@ -173,7 +158,7 @@ fn a_realtime_stall_is_reported() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Issue 12's final-sample race: the launcher stopped the controller ~1 ms
+/// The final-sample race: the launcher stopped the controller ~1 ms
 /// after FINAL, and the controller answered the sample before it with a
 /// stop of reason `stopping`. The controller now drains before it exits:
 /// the final sample gets its own answer (reason `target_reached`).

@@ -16,14 +16,14 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
 #[test]
 fn quick_run_writes_files_whose_rows_equal_sim() {
     let mut plan = experiments::default_plan(true, Some(6.0)).unwrap();
-    // Keep the test short: two states, k_aux and MPC Nc = 1 (if built).
+    // Keep the test short: two states, k_aux and MPC Nc = 1.
     plan.states.truncate(2);
     plan.policies = vec![PolicyLabel::Kaux, PolicyLabel::mpc(1)];
     let out = temp_dir("experiments-quick");
     let outcome = experiments::run_plan(&plan, &out, false).unwrap();
     assert_eq!(
         outcome.runs.len(),
-        (2 - outcome.missing.len()) * plan.states.len() * plan.disturbances.len()
+        2 * plan.states.len() * plan.disturbances.len()
     );
     for file in [
         "README.md",
@@ -92,9 +92,9 @@ fn quick_run_writes_files_whose_rows_equal_sim() {
         .unwrap()
         .contains("--policy kaux"));
 
-    // With the MPC in the build, its row equals sim's too, except the two
-    // solve-time cells (wall-clock measurements differ between runs).
-    if outcome.missing.is_empty() {
+    // The MPC's row equals sim's too, except the two solve-time cells
+    // (wall-clock measurements differ between runs).
+    {
         let config = PolicyLabel::mpc(1).config();
         let report = simulate(plan.model, x0, config, disturbance, plan.t_max_s).unwrap();
         let expected = table::policy_row(state.name, &report);

@@ -1,4 +1,4 @@
-//! Fault injection into the real three-process system (issue 6, item 6).
+//! Fault injection into the real three-process system.
 //!
 //! Each seeded trial starts recorder, controller and plant (lockstep and
 //! realtime trials alternate) under one run id, SIGKILLs one of them at a
@@ -30,6 +30,7 @@ use shared::contract::{
     state_flags, Command, Event, EventCode, EventSource, ServiceNames, StateSample, COMMAND_QOS,
     EVENTS_QOS, STATE_QOS,
 };
+use shared::rng::SplitMix64;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Child;
@@ -42,20 +43,9 @@ const MARGIN: Duration = Duration::from_millis(60);
 /// Watchdog timeout in sampling intervals (the default, 2δ).
 const WATCHDOG_DELTAS: f64 = 2.0;
 
-/// SplitMix64: a tiny seeded generator (no dependency needed).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn range(&mut self, lo: u64, hi: u64) -> u64 {
-        lo + self.next() % (hi - lo + 1)
-    }
+/// `lo..=hi` from a seeded `shared::rng::SplitMix64`.
+fn range(rng: &mut SplitMix64, lo: u64, hi: u64) -> u64 {
+    lo + rng.next_u64() % (hi - lo + 1)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -202,10 +192,10 @@ struct TrialReport {
 }
 
 fn trial(seed: u64, lockstep: bool) -> (Role, TrialReport) {
-    let mut rng = Rng(seed);
-    let victim = ROLES[rng.range(0, 2) as usize];
-    let kill_at = rng.range(5, 30);
-    let pause = Duration::from_millis(rng.range(100, 400));
+    let mut rng = SplitMix64::new(seed);
+    let victim = ROLES[range(&mut rng, 0, 2) as usize];
+    let kill_at = range(&mut rng, 5, 30);
+    let pause = Duration::from_millis(range(&mut rng, 100, 400));
     let mode = if lockstep { "lockstep" } else { "realtime" };
     let id = run_id(&format!("fault{seed}"));
     let dir = temp_dir(&id);

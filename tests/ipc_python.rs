@@ -20,25 +20,6 @@ fn python_plant(id: &str) -> Child {
         .unwrap()
 }
 
-fn launcher(id: &str, dir: &std::path::Path, mode: &str) -> Child {
-    spawn(&[
-        "run",
-        "--plant",
-        "external",
-        "--mode",
-        mode,
-        "--policy",
-        "kaux",
-        "--x0",
-        X0,
-        "--run-id",
-        id,
-        "--output-dir",
-        dir.to_str().unwrap(),
-        "--json",
-    ])
-}
-
 fn assert_reached(summary: &serde_json::Value, code: Option<i32>) {
     assert_eq!(code, Some(0), "{summary}");
     assert_eq!(summary["reached"], true, "{summary}");
@@ -58,7 +39,7 @@ fn reaches_the_target(mode: &str) {
     let id = run_id(&format!("python-{mode}"));
     let dir = temp_dir(&id);
     let mut plant = python_plant(&id);
-    let launcher = launcher(&id, &dir, mode);
+    let launcher = external_launcher(&id, &dir, mode, &["--x0", X0]);
     let plant_code = wait_exit(&mut plant, Duration::from_secs(60));
     let output = launcher.wait_with_output().unwrap();
     let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
@@ -143,7 +124,7 @@ fn survives_a_restart(mode: &str) {
     let id = run_id(&format!("python-restart-{mode}"));
     let dir = temp_dir(&id);
     let mut plant = python_plant(&id);
-    let launcher = launcher(&id, &dir, mode);
+    let launcher = external_launcher(&id, &dir, mode, &["--x0", X0]);
     let names = shared::contract::ServiceNames::new(&id).unwrap();
     let node = shared::contract::ports::create_node("test-watcher").unwrap();
     let states = shared::contract::ports::Receiver::<shared::contract::StateSample>::open(

@@ -15,16 +15,8 @@
 mod ipc_support;
 
 use ipc_support::{run_id, spawn, temp_dir, wait_exit, wait_status};
+use shared::rng::SplitMix64;
 use std::time::{Duration, Instant};
-
-/// SplitMix64: a seeded delay per trial, so a failure can be replayed.
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 /// Process ids whose command line names `--run-id <id>` (launcher and
 /// children all carry it).
@@ -165,13 +157,14 @@ fn a_launcher_killed_or_signalled_during_start_up_leaves_no_orphan_and_no_unusab
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(6);
-    let mut seed = 0x5EED_0001_u64;
+    // A seeded delay per trial, so a failure can be replayed.
+    let mut rng = SplitMix64::new(0x5EED_0001);
     let signals = ["KILL", "TERM", "INT"];
     let mut failures = Vec::new();
     for index in 0..trials {
         let trial = Trial {
             signal: signals[(index % 3) as usize],
-            delay_ms: 1 + splitmix(&mut seed) % 40,
+            delay_ms: 1 + rng.next_u64() % 40,
         };
         if let Err(failure) = run_trial(&trial, index) {
             eprintln!("{failure}");
