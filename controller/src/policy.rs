@@ -208,3 +208,20 @@ where
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_status_word_is_the_solver_status_name() {
+        for status in [
+            SolveStatus::Optimal,
+            SolveStatus::Bounded { gap: 0.5 },
+            SolveStatus::Infeasible,
+            SolveStatus::DeadlineReached,
+        ] {
+            assert_eq!(status_word(&status).name(), status.name());
+        }
+    }
+}
