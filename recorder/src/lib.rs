@@ -15,6 +15,7 @@
 //! schemas, [`model_records`], [`model_scene`]), and [`layout`] generates
 //! its Foxglove layout. See `docs/recording.md`.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod cli;
 pub mod clock;

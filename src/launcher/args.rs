@@ -209,7 +209,7 @@ where
         }
         if nc > NC_MAX {
             return Err(bad_input(format!(
-                "--nc {nc}: at most {NC_MAX} intervals fit the diagnostics payload"
+                "--nc {nc}: at most {NC_MAX} intervals (the solver's limit)"
             )));
         }
         s.nc = nc;
@@ -255,7 +255,7 @@ where
     s.x0 = x0.as_slice().to_vec();
     s.model.name = system.name().to_string();
     if s.run_id.is_empty() {
-        s.run_id = generated_run_id();
+        s.run_id = shared::contract::generated_run_id("run");
     }
     Ok((
         s,
@@ -265,15 +265,6 @@ where
             disturbance,
         },
     ))
-}
-
-/// `run-<unix seconds>-<pid>`: unique on one host.
-fn generated_run_id() -> String {
-    let seconds = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    format!("run-{seconds}-{}", std::process::id())
 }
 
 /// Parses `ROLE=K` of `--cpu`.
