@@ -45,6 +45,7 @@ where
 {
     let count = ctx.controls.len();
     let lambda = ws.lambdas[stage];
+    let complete = super::search::reorders(ctx);
     if known.is_none() && ws.pool.is_some() {
         // Prefetch the first pass's leaves (see `pool`).
         for n in 0..ws.nodes.len() {
@@ -89,6 +90,15 @@ where
             );
             ws.node_lead[n] = ws.worst_level;
             q
+        } else if complete {
+            // The first assignment already reached the budget; this node's
+            // value is left to the second pass (NaN), under the same budget
+            // as its other controls: it may still be part of an assignment
+            // below the budget. (`+∞` here loses such assignments whenever
+            // an earlier node reached the budget, so the result depends on
+            // the incumbent; kept where the search order is the natural
+            // one, whose results the golden files hold.)
+            continue;
         } else {
             f64::INFINITY
         };
@@ -302,7 +312,13 @@ where
         }
         break;
     }
-    ws.combos.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    // A total order (ties by code, which is the enumeration order: node 0
+    // is the fastest digit and the lowest bits), so the assignments below a
+    // lower budget come out as a prefix of those below a higher one, in the
+    // same order: the first realisable one does not depend on the budget
+    // (the search may then take first controls in any order, see `search`).
+    ws.combos
+        .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for i in 0..ws.combos.len() {
         let (value, code) = ws.combos[i];
         for n in 0..nodes {

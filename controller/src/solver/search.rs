@@ -227,19 +227,48 @@ where
         .index_of(&k_lambda(&ctx.design, &ws.best_lambdas[0], x))
         .unwrap_or(0) as usize;
     ws.lambdas.fill(Lambda::zero());
-    for i in 0..count {
+    // The search order: the natural one (from the incumbent's control), or
+    // for the strong adversary the nominal guess of the winner first.
+    let mut order = [0 as ControlIndex; 1 << 7];
+    for (i, slot) in order[..count].iter_mut().enumerate() {
+        *slot = ((first + i) % count) as ControlIndex;
+    }
+    if reorders(ctx) {
+        for i in 0..count {
+            ws.first_guess[i] = nominal(ctx, ws, x, order[i]);
+        }
+        // Insertion sort by the guess (stable: ties keep the natural order).
+        for i in 1..count {
+            let mut j = i;
+            while j > 0 && ws.first_guess[j] < ws.first_guess[j - 1] {
+                ws.first_guess.swap(j, j - 1);
+                order.swap(j, j - 1);
+                j -= 1;
+            }
+        }
+    }
+    let rank = |c: ControlIndex| (c as usize + count - first) % count;
+    // Natural rank of the first control that set `best` (`None`: `Λ = 0` or
+    // the warm start did).
+    let mut winner: Option<usize> = None;
+    for &c in &order[..count] {
         if ws.out_of_time() {
             break;
         }
-        let c = ((first + i) % count) as ControlIndex;
+        // A first control the natural order takes before the current
+        // winner also wins a tie: it searches below the next float up.
+        let tie = winner.is_some_and(|w| rank(c) < w);
+        let mut best_c = if tie { next_up(best) } else { best };
+        let entry = best_c;
         let lambda1 = lambda_at_point(ctx, x, c);
         if ctx.nc == 1 {
             let u = ctx.controls[c as usize];
-            pool::gather_control(ctx, ws, 0, x, &u, 0.0, best, 0, true);
+            pool::gather_control(ctx, ws, 0, x, &u, 0.0, best_c, 0, true);
             pool::run(ctx, ws);
-            let value = control_value(ctx, ws, 0, x, &u, 0.0, best);
-            if value < best {
+            let value = control_value(ctx, ws, 0, x, &u, 0.0, best_c);
+            if value < best_c {
                 best = value;
+                winner = Some(rank(c));
                 ws.best_lambdas[0] = lambda1;
             }
             continue;
@@ -249,38 +278,105 @@ where
         let Some(fixed) = collect_nodes(ctx, ws, 1, x) else {
             continue; // some branch leaves X under this first control
         };
-        if fixed >= best {
+        if fixed >= best_c {
             continue;
         }
         // (Λ1, 0, …): k_aux from stage 2 on — realisable, a first bound.
         let known = (0..2).find(|&slot| ws.root_cache[slot].0 == Some(c));
-        let Some(first) = fill_q(ctx, ws, 1, fixed, best, known) else {
+        let Some(first_value) = fill_q(ctx, ws, 1, fixed, best_c, known) else {
             continue;
         };
-        if first < best {
-            best = first;
+        if first_value < best_c {
+            best_c = first_value;
             ws.best_lambdas.fill(Lambda::zero());
             ws.best_lambdas[0] = lambda1;
         }
         reset_cache(ws);
-        let found = match exhaustive(ctx, ws, best, fixed) {
+        let found = match exhaustive(ctx, ws, best_c, fixed) {
             Ok(found) => found,
             Err(()) => {
                 *exact = false;
                 let (value, lambda) = local(ctx, ws, &Lambda::zero(), fixed);
-                (value < best).then_some((value, lambda))
+                (value < best_c).then_some((value, lambda))
             }
         };
         if let Some((value, lambda2)) = found {
-            if value < best {
-                best = value;
+            if value < best_c {
+                best_c = value;
                 ws.best_lambdas.fill(Lambda::zero());
                 ws.best_lambdas[0] = lambda1;
                 ws.best_lambdas[1] = lambda2;
             }
         }
+        if best_c < entry {
+            best = best_c;
+            winner = Some(rank(c));
+        }
     }
     best
+}
+
+/// Whether [`first_stages`] takes the first controls in the order of their
+/// nominal guess: for leaves as costly as the strong adversary's (local
+/// search), where the guess (`2^M · N_p` intervals) costs less than one
+/// leaf, and only where each first control's result is independent of the
+/// incumbent it runs under: the stage-2 search is exhaustive, its sorted
+/// assignments below a lower bound are a prefix of those below a higher
+/// one (so the same `Λ2` comes first), and `fill_q` completes the first
+/// pass's values in the second pass (so no assignment below the bound is
+/// lost). Then the result is the natural order's, ties between first
+/// controls included (docs/solver.md §3).
+pub(crate) fn reorders<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+) -> bool {
+    let controls = ctx.controls.len();
+    let nodes = ctx.branch_d.len();
+    !ctx.segment_bounds.is_empty()
+        && nodes * M <= 64
+        && (ctx.nc == 1
+            || (controls as f64).powi(nodes as i32) <= super::workspace::MAX_COMBOS as f64)
+}
+
+/// The next float above a non-negative `value` (`+∞` stays).
+fn next_up(value: f64) -> f64 {
+    if value.is_finite() {
+        f64::from_bits(value.to_bits() + 1)
+    } else {
+        value
+    }
+}
+
+/// A guess of how good first control `c` is: its cost, and then `k_aux`'s,
+/// with `d = 0` on every interval (plus the terminal value). It orders the
+/// search; it never enters a result.
+fn nominal<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+    ws: &mut Workspace<N, M, P>,
+    x: &State<N>,
+    c: ControlIndex,
+) -> f64
+where
+    D: SolverModel<N, M, P>,
+{
+    let zero = shared::model::Disturbance::<P>::zeros();
+    let (mut state, mut acc) = match interval(ctx, ws, x, &ctx.controls[c as usize], &zero) {
+        Interval::InTarget => return 0.0,
+        Interval::LeftX => return f64::INFINITY,
+        Interval::Next(next, cost) => (next, cost),
+    };
+    for _ in 1..ctx.np {
+        ws.counts.steps += 1;
+        match ctx.design.aux_interval(&state, &zero, &mut ws.aux_memo) {
+            Interval::InTarget => return acc,
+            Interval::LeftX => return f64::INFINITY,
+            Interval::Next(next, cost) => (state, acc) = (next, acc + cost),
+        }
+    }
+    if ctx.design.in_terminal_set(&state) {
+        acc + ctx.design.terminal_cost(&state)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Improves `Λ_{stage+1}` of the incumbent by the realisable local search.

@@ -64,6 +64,8 @@ pub(crate) struct Workspace<const N: usize, const M: usize, const P: usize> {
     pub lp_signs: Vec<f64>,
     pub tail_cur_blocks: [u8; MAX_TAIL_BLOCKS],
     pub tail_best_blocks: [u8; MAX_TAIL_BLOCKS],
+    /// The nominal guess of each first control, in search order.
+    pub first_guess: Vec<f64>,
     /// The worst tail signal of the last leaf, one level per interval.
     pub leaf_signal: Vec<u8>,
     pub ls_trial: Vec<u8>,
@@ -138,6 +140,7 @@ impl<const N: usize, const M: usize, const P: usize> Workspace<N, M, P> {
             lp_signs: Vec::with_capacity(nodes),
             tail_cur_blocks: [0; MAX_TAIL_BLOCKS],
             tail_best_blocks: [0; MAX_TAIL_BLOCKS],
+            first_guess: vec![0.0; controls],
             leaf_signal: vec![0; tail],
             ls_trial: vec![0; tail],
             ls_states: vec![State::<N>::zeros(); tail + 1],
