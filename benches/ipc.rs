@@ -374,7 +374,6 @@ fn realtime_with(
         "--scenario",
         scenario_arg,
         "--ignore-target",
-        "--stats-raw",
         "--stats",
         stats_arg,
     ];
@@ -395,13 +394,10 @@ fn realtime_with(
     }
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;
-    let mut raw: Vec<f64> = stats["ipc_latency_raw_us"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter_map(|v| v.as_f64())
-        .collect();
-    let (p50, p99, max) = percentiles(&mut raw);
+    // The plant's bounded summary (HDR histogram: within 0.1 %).
+    let ipc = &stats["ipc_latency_us"];
+    let at = |key: &str| ipc[key].as_f64().unwrap_or(f64::NAN);
+    let (p50, p99, max) = (at("p50"), at("p99"), at("max"));
     let plant_wall = stats["wall_s"].as_f64().unwrap_or(wall);
     Some(Numbers {
         p50,

@@ -31,7 +31,8 @@ pub struct PlantArgs {
     /// Write the run statistics (outcome, overruns, latencies) as JSON here.
     #[arg(long)]
     pub stats: Option<PathBuf>,
-    /// Include every IPC latency in the statistics file.
+    /// Include the IPC latency histogram (`[µs, count]` per value
+    /// recorded, bounded) in the statistics file.
     #[arg(long)]
     pub stats_raw: bool,
     /// Keep running inside Θ until t-max (benchmarks: a fixed number of

@@ -1,7 +1,17 @@
 //! What a plant run measured: outcome, deadline overruns, watchdog trips and
-//! the state→command latency of every answered sample. Written as JSON by
+//! the state→command latency of the answered samples. Written as JSON by
 //! `plant --stats FILE` for the launcher's summary and the IPC bench.
+//!
+//! The latencies are kept as a bounded streaming summary, not as a list:
+//! a list of every sample's three timings grew the plant's memory by about
+//! 33 bytes a sample (2 kB/s at 60 Hz, 170 MB a day) and was written out
+//! whole. Each timing now goes into an HDR histogram ([`hdrhistogram`],
+//! nanoseconds from 1 ns to [`LATENCY_HIGHEST_NS`], 3 significant digits),
+//! allocated once when the run starts (≈ 270 kB each) and never grown: a
+//! percentile is exact below 2.048 µs and within 0.1 % above; the count
+//! and the maximum are exact.
 
+use hdrhistogram::Histogram;
 use serde::Serialize;
 
 /// Percentiles of a set of durations, microseconds.
@@ -101,52 +111,130 @@ pub struct PlantStats {
     /// CPU time (user + system) of the plant process, seconds (Linux
     /// `/proc/self/stat`; 0 where unavailable).
     pub cpu_s: f64,
-    /// Raw IPC latencies, microseconds (only with `--stats-raw`).
+    /// The IPC latency histogram, `[value µs, count]` for every value
+    /// recorded (each value stands for its bucket: within 0.1 %), in
+    /// increasing order (only with `--stats-raw`). Bounded by the
+    /// histogram's size, however long the run.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub ipc_latency_raw_us: Vec<f64>,
+    pub ipc_latency_histogram_us: Vec<[f64; 2]>,
 }
 
 fn is_zero(value: &u64) -> bool {
     *value == 0
 }
 
-/// Latency samples collected during a run (allocated once).
+/// The largest latency a histogram resolves, nanoseconds (one hour);
+/// longer ones count as this (the exact maximum is kept apart).
+pub const LATENCY_HIGHEST_NS: u64 = 3_600_000_000_000;
+
+/// Significant decimal digits the histograms keep (relative error 0.1 %).
+const SIGNIFICANT_DIGITS: u8 = 3;
+
+/// One timing's streaming summary: an HDR histogram in nanoseconds and the
+/// exact maximum.
+#[derive(Debug, Clone)]
+struct DurationSummary {
+    histogram: Histogram<u64>,
+    max_us: f64,
+}
+
+impl DurationSummary {
+    fn new() -> Self {
+        Self {
+            // The bounds are constants that hdrhistogram accepts (1 ≤ low,
+            // high ≥ 2 low, digits ≤ 5): this cannot fail.
+            histogram: Histogram::new_with_bounds(1, LATENCY_HIGHEST_NS, SIGNIFICANT_DIGITS)
+                .expect("constant histogram bounds are valid"),
+            max_us: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Records one duration; negative ones count as 0, NaN is skipped.
+    fn record(&mut self, us: f64) {
+        if us.is_nan() {
+            return;
+        }
+        let us = us.max(0.0);
+        self.max_us = self.max_us.max(us);
+        // `as` saturates: an infinite or huge value becomes u64::MAX, which
+        // `saturating_record` counts at the top of the range.
+        let ns = (us * 1e3).round() as u64;
+        self.histogram
+            .saturating_record(ns.min(LATENCY_HIGHEST_NS));
+    }
+
+    /// The value at quantile `q`, microseconds (the highest value its
+    /// bucket stands for, capped by the exact maximum).
+    fn at(&self, q: f64) -> f64 {
+        (self.histogram.value_at_quantile(q) as f64 / 1e3).min(self.max_us)
+    }
+
+    fn percentiles(&self) -> Option<Percentiles> {
+        let count = self.histogram.len();
+        (count > 0).then(|| Percentiles {
+            count: count as usize,
+            p50: self.at(0.5),
+            p99: self.at(0.99),
+            max: self.max_us,
+        })
+    }
+
+    /// `[value µs, count]` of every bucket with a count, increasing; the
+    /// value is the middle of the bucket.
+    fn buckets(&self) -> Vec<[f64; 2]> {
+        self.histogram
+            .iter_recorded()
+            .map(|v| {
+                let middle = self.histogram.median_equivalent(v.value_iterated_to());
+                [middle as f64 / 1e3, v.count_at_value() as f64]
+            })
+            .collect()
+    }
+}
+
+/// The latencies of a run's answered samples, as bounded streaming
+/// summaries (allocated once; memory does not grow with the run).
 #[derive(Debug, Clone)]
 pub struct LatencyLog {
-    round_trip_us: Vec<f64>,
-    ipc_us: Vec<f64>,
-    compute_us: Vec<f64>,
+    round_trip: DurationSummary,
+    ipc: DurationSummary,
+    compute: DurationSummary,
+}
+
+impl Default for LatencyLog {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl LatencyLog {
-    /// Room for `capacity` samples; never reallocates beyond it (further
-    /// samples are dropped).
-    pub fn with_capacity(capacity: usize) -> Self {
+    /// Empty summaries (their whole memory is allocated here).
+    pub fn new() -> Self {
         Self {
-            round_trip_us: Vec::with_capacity(capacity),
-            ipc_us: Vec::with_capacity(capacity),
-            compute_us: Vec::with_capacity(capacity),
+            round_trip: DurationSummary::new(),
+            ipc: DurationSummary::new(),
+            compute: DurationSummary::new(),
         }
     }
 
     /// Records one answered sample.
     pub fn push(&mut self, round_trip_us: f64, compute_us: f64) {
-        if self.round_trip_us.len() < self.round_trip_us.capacity() {
-            self.round_trip_us.push(round_trip_us);
-            self.compute_us.push(compute_us);
-            self.ipc_us.push((round_trip_us - compute_us).max(0.0));
-        }
+        self.round_trip.record(round_trip_us);
+        self.compute.record(compute_us);
+        // A NaN compute time (a peer's garbage) leaves out this IPC value;
+        // a negative difference counts as 0.
+        self.ipc.record(round_trip_us - compute_us);
     }
 
-    /// Writes the percentiles (and optionally the raw IPC latencies) into
-    /// `stats`.
-    pub fn summarize_into(&mut self, stats: &mut PlantStats, raw: bool) {
-        stats.round_trip_us = Percentiles::of(&mut self.round_trip_us);
-        stats.compute_us = Percentiles::of(&mut self.compute_us);
-        if raw {
-            stats.ipc_latency_raw_us = self.ipc_us.clone();
+    /// Writes the percentiles (and optionally the IPC latency histogram)
+    /// into `stats`.
+    pub fn summarize_into(&self, stats: &mut PlantStats, histogram: bool) {
+        stats.round_trip_us = self.round_trip.percentiles();
+        stats.compute_us = self.compute.percentiles();
+        stats.ipc_latency_us = self.ipc.percentiles();
+        if histogram {
+            stats.ipc_latency_histogram_us = self.ipc.buckets();
         }
-        stats.ipc_latency_us = Percentiles::of(&mut self.ipc_us);
     }
 }
 
@@ -190,12 +278,87 @@ mod tests {
         assert!(Percentiles::of(&mut []).is_none());
     }
 
+    fn empty_stats() -> PlantStats {
+        PlantStats {
+            outcome: Outcome::TimeLimit,
+            samples: 0,
+            t_final_s: 0.0,
+            x_final: [0.0; 3],
+            cost: 0.0,
+            overruns: 0,
+            max_lateness_us: 0.0,
+            watchdog_trips: 0,
+            rejected_commands: 0,
+            stale_commands: 0,
+            stop_commands: 0,
+            measurements_lost: 0,
+            round_trip_us: None,
+            ipc_latency_us: None,
+            compute_us: None,
+            wall_s: 0.0,
+            cpu_s: 0.0,
+            ipc_latency_histogram_us: Vec::new(),
+        }
+    }
+
     #[test]
-    fn latency_log_subtracts_compute_time_and_stops_at_capacity() {
-        let mut log = LatencyLog::with_capacity(2);
+    fn latency_log_subtracts_compute_time() {
+        let mut log = LatencyLog::new();
         log.push(100.0, 30.0);
         log.push(50.0, 60.0);
-        log.push(1.0, 0.0);
-        assert_eq!(log.ipc_us, vec![70.0, 0.0]);
+        let mut stats = empty_stats();
+        log.summarize_into(&mut stats, true);
+        let ipc = stats.ipc_latency_us.unwrap();
+        assert_eq!((ipc.count, ipc.max), (2, 70.0));
+        // 0 (clamped) and 70 µs (within the 0.1 % of its bucket), each once.
+        let buckets = &stats.ipc_latency_histogram_us;
+        assert_eq!(buckets.len(), 2, "{buckets:?}");
+        assert_eq!(buckets[0], [0.0, 1.0]);
+        assert!((buckets[1][0] - 70.0).abs() <= 0.07, "{buckets:?}");
+        assert_eq!(buckets[1][1], 1.0);
+        assert_eq!(stats.compute_us.unwrap().max, 60.0);
+    }
+
+    #[test]
+    fn the_summary_matches_exact_percentiles_within_a_tenth_of_a_percent() {
+        // A skewed spread from 1.3 µs to 30 ms, in a scrambled order.
+        let values: Vec<f64> = (0..100_000u64)
+            .map(|i| {
+                let u = ((i * 7919) % 100_000) as f64 / 100_000.0;
+                1.3 + 30_000.0 * u.powi(6)
+            })
+            .collect();
+        let mut log = LatencyLog::new();
+        for &v in &values {
+            log.push(v, 0.0);
+        }
+        let mut stats = empty_stats();
+        log.summarize_into(&mut stats, false);
+        let summary = stats.ipc_latency_us.unwrap();
+        let mut sorted = values.clone();
+        let exact = Percentiles::of(&mut sorted).unwrap();
+        assert_eq!(summary.count, exact.count);
+        assert_eq!(summary.max, exact.max);
+        for (got, want) in [(summary.p50, exact.p50), (summary.p99, exact.p99)] {
+            let tolerance = want * 1e-3 + 1e-3; // 0.1 %, plus the 1 ns unit
+            assert!((got - want).abs() <= tolerance, "{got} vs {want}");
+        }
+        assert!(stats.ipc_latency_histogram_us.is_empty());
+    }
+
+    #[test]
+    fn memory_does_not_grow_with_the_samples() {
+        let mut log = LatencyLog::new();
+        let before = log.ipc.histogram.distinct_values();
+        for i in 0..1_000_000u64 {
+            log.push((i % 50_000) as f64 * 0.37, 1.0);
+        }
+        log.push(f64::INFINITY, 0.0); // counted at the top, not grown
+        log.push(f64::NAN, 0.0); // left out
+        assert_eq!(log.ipc.histogram.distinct_values(), before);
+        assert_eq!(log.ipc.histogram.len(), 1_000_001);
+        assert_eq!(log.round_trip.histogram.len(), 1_000_001);
+        // Each histogram's counts: bounded, well under a megabyte.
+        assert!(before * 8 < 400_000, "{before} counters");
     }
 }

@@ -87,7 +87,7 @@ pub struct PlantSettings {
     pub max_steps: u64,
     /// Watchdog timeout, seconds (realtime).
     pub watchdog_timeout_s: f64,
-    /// Keep every IPC latency in the stats.
+    /// Write the IPC latency histogram into the stats (`--stats-raw`).
     pub raw_latencies: bool,
     /// Do not end the run in Θ (benchmarks: a fixed number of samples).
     pub ignore_target: bool,
@@ -207,9 +207,9 @@ impl<D: PlantDriver, I: ContractIo, C: Clock> Runtime<D, I, C> {
                 compute_us: None,
                 wall_s: 0.0,
                 cpu_s: 0.0,
-                ipc_latency_raw_us: Vec::new(),
+                ipc_latency_histogram_us: Vec::new(),
             },
-            latencies: LatencyLog::with_capacity(settings.max_steps.min(1 << 22) as usize + 1),
+            latencies: LatencyLog::new(),
             clock,
             started: now,
             sent_at: now,
@@ -593,7 +593,7 @@ fn summary_text(stats: &PlantStats) -> String {
 /// Process-level options of [`run_plant`].
 #[derive(Debug, Clone, Copy)]
 pub struct RunOptions {
-    /// Keep every IPC latency in the stats.
+    /// Write the IPC latency histogram into the stats (`--stats-raw`).
     pub raw_latencies: bool,
     /// Do not end the run in Θ (benchmarks).
     pub ignore_target: bool,
