@@ -26,6 +26,7 @@ pub use args::{resolve, ModeFlag, PlantFlag, RunArgs};
 use crate::exit;
 use children::ChildProcess;
 use progress::{Progress, WarningSummary};
+pub use recording::SamplesDropped;
 use recording::{
     recording_problem, wait_for_recorder, warn_about_file_size_limit, RecorderStart, RecorderWatch,
 };
@@ -96,6 +97,9 @@ pub struct RunSummary {
     pub recorded: bool,
     /// Why the run is not (fully) recorded, if it is not.
     pub recording_error: Option<String>,
+    /// Samples missing from the recording because the recorder did not
+    /// receive them (null if its file has no summary to say).
+    pub samples_dropped: Option<SamplesDropped>,
     /// The plant's statistics, if it wrote them.
     pub plant_stats: Option<serde_json::Value>,
     /// `k_aux` from the same start and disturbance, in-process (simulated
@@ -224,7 +228,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     // The recorder's `stopping` event (an error says why the recording
     // failed) was published after the last drain.
     let _ = progress.step(Duration::ZERO);
-    let recording_error = recording_problem(
+    let recording = recording_problem(
         &files.mcap,
         recorder_status,
         &recorder_watch,
@@ -253,8 +257,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             plant_status.flatten().and_then(|s| s.code()),
         ],
         warnings: progress.warnings.clone(),
-        recorded: recording_error.is_none(),
-        recording_error,
+        recorded: recording.problem.is_none(),
+        recording_error: recording.problem,
+        samples_dropped: recording.samples_dropped,
         plant_stats: std::fs::read_to_string(&files.plant_stats)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok()),
@@ -349,6 +354,7 @@ fn refuse_unrecordable(
             files,
             recorded: false,
             recording_error: Some(why),
+            samples_dropped: None,
             plant_stats: None,
             kaux_reference: None,
         };

@@ -13,11 +13,13 @@ DISTURBANCE_CAPACITY = 4
 EVENT_TEXT_CAPACITY = 224
 RUN_ID_CAPACITY = 64
 NAME_CAPACITY = 32
+BACKPRESSURE_WINDOW = 256
 TIME_TOLERANCE_S = 1e-6
 PLANT_GRACE_S = 3.0
 STALL_INTERVALS = 10.0
 FINAL_ANSWER_TIMEOUT_S = 2.0
 REPORT_REFRESH_S = 0.1
+RECORDER_STALL_S = 2.0
 
 
 class StateFlags(enum.IntFlag):
@@ -110,6 +112,7 @@ class EventCode(enum.IntEnum):
     MEASUREMENT_LOST = 70
     ACTUATION_LOST = 71
     RECORDER_BEHIND = 72
+    SAMPLES_DROPPED = 73
 
 
 # A STOP with one of these reasons: the controller refuses the run (launcher exit 6).
@@ -136,6 +139,7 @@ QOS = {
     "events": Qos(history=0, buffer=1024, publishers=8, subscribers=8, nodes=12, notifiers=8, listeners=8),
     "scenario": Qos(history=1, buffer=16, publishers=2, subscribers=8, nodes=12, notifiers=4, listeners=8),
     "plant_report": Qos(history=1, buffer=16, publishers=2, subscribers=8, nodes=12, notifiers=4, listeners=8),
+    "recorder_progress": Qos(history=1, buffer=4, publishers=2, subscribers=8, nodes=12, notifiers=4, listeners=8),
 }
 
 
@@ -149,6 +153,7 @@ def service_names(run_id: str) -> dict:
         "events": f"mmpc/{run_id}/events",
         "scenario": f"mmpc/{run_id}/scenario",
         "plant_report": f"mmpc/{run_id}/plant/report",
+        "recorder_progress": f"mmpc/{run_id}/recorder/progress",
     }
 
 

@@ -6,7 +6,8 @@
 //! ([`records`], [`topics`]); Foxglove's well-known `FrameTransform`,
 //! `SceneUpdate` and `Log` so the 3D and Log panels draw the run without
 //! set-up ([`foxglove`], [`scene`]); run metadata and the scenario as an
-//! attachment ([`metadata`]). [`recording`] ties these together per sample,
+//! attachment ([`metadata`]). [`recording`] ties these together per sample
+//! (and counts the samples it never received, [`drops`]),
 //! [`subscribe`] feeds it from iceoryx2, and [`scan`], [`structure`],
 //! [`inspect`] and [`verify`] read a file back, [`recover`] rebuilds a truncated one; [`read`] gives its samples and commands
 //! back as payloads (for `replay`). See `docs/recording.md`.
@@ -14,6 +15,7 @@
 
 pub mod cli;
 pub mod clock;
+pub mod drops;
 pub mod foxglove;
 pub mod inspect;
 pub mod metadata;

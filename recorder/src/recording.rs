@@ -18,13 +18,15 @@
 
 pub use crate::clock::RecorderClock;
 use crate::clock::{Stamp, TimeBase};
+use crate::drops::{DropTracker, Gap};
 use crate::foxglove::{Log, LogLevel, Time};
 use crate::records::{self, DecodeError};
 use crate::scene::{write_json, SceneBuilder};
 use crate::topics::Topic;
 use crate::writer::{RecordingWriteError, RecordingWriter, WriteCounts};
 use shared::contract::{
-    Command, Diagnostics, Event, GroundTruth, StateSample, PREDICTION_CAPACITY,
+    Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, StateSample,
+    PREDICTION_CAPACITY,
 };
 use shared::scenario::ClockMode;
 use shared::unicycle::UnicycleParams;
@@ -116,6 +118,10 @@ pub struct Recording {
     static_written: bool,
     /// Last stamp per topic, so that no channel's times go back.
     last_stamps: [Stamp; Topic::ALL.len()],
+    /// Samples missing from the file, from their sequence numbers.
+    drops: DropTracker,
+    /// Command and ground-truth gaps found since the last settle.
+    unreported: Vec<Gap>,
 }
 
 impl Recording {
@@ -147,6 +153,8 @@ impl Recording {
                 log_ns: 0,
                 publish_ns: 0,
             }; Topic::ALL.len()],
+            drops: DropTracker::new(),
+            unreported: Vec::new(),
         })
     }
 
@@ -215,6 +223,9 @@ impl Recording {
     }
 
     fn received(&mut self, service: Service, sequence: u64) -> bool {
+        if let Some(gap) = self.drops.observe(service, sequence) {
+            self.unreported.push(gap);
+        }
         let counts = &mut self.counts[service as usize];
         counts.received += 1;
         let first = counts.first_sequence.is_none();
@@ -384,6 +395,11 @@ impl Recording {
         };
         let seq = self.events_written;
         self.received(Service::Events, seq);
+        if event.event_code() == Some(EventCode::MeasurementLost)
+            && event.source == EventSource::Plant as u32
+        {
+            self.drops.announce_not_published(event.sequence);
+        }
         records::event_json(event, &mut self.json);
         // Events from different processes are not ordered in plant time, so
         // their publish time is their log time.
@@ -467,6 +483,45 @@ impl Recording {
         Ok(())
     }
 
+    /// Writes a `samples_dropped` event (on `/events` and `/log`) for every
+    /// gap found since the last call (see [`crate::drops`]); call it at the
+    /// end of every drain of the subscribers. Returns the gaps written.
+    pub fn settle_drops(&mut self) -> Result<Vec<Gap>, RecordingWriteError> {
+        let mut gaps = std::mem::take(&mut self.unreported);
+        gaps.extend(self.drops.settle());
+        for gap in &gaps {
+            let total = self.drops.counts(gap.service).dropped;
+            let text = format!(
+                "{} samples {}..={} not received: {} dropped (the recorder fell behind and its subscriber buffer overflowed); {} dropped so far",
+                gap.service.label(),
+                gap.first,
+                gap.last,
+                gap.dropped,
+                total
+            );
+            let time_s = match gap.service {
+                Service::Command => f64::NAN,
+                _ => gap.first as f64 * self.delta_s,
+            };
+            let event = Event::new(
+                EventSource::Recorder,
+                EventLevel::Warn,
+                EventCode::SamplesDropped,
+                time_s,
+                gap.first,
+                &text,
+            );
+            let now = self.clock.unix_ns(Instant::now());
+            self.on_event_at(&event, Some(now))?;
+        }
+        Ok(gaps)
+    }
+
+    /// Samples dropped so far over the checked services.
+    pub fn samples_dropped(&self) -> u64 {
+        self.drops.total_dropped()
+    }
+
     /// The per-service counts as metadata entries (`state.received`, …).
     pub fn summary_entries(&self) -> BTreeMap<String, String> {
         let mut entries = BTreeMap::new();
@@ -475,10 +530,24 @@ impl Recording {
             let label = service.label();
             entries.insert(format!("{label}.received"), counts.received.to_string());
             entries.insert(format!("{label}.rejected"), counts.rejected.to_string());
+            if crate::drops::CHECKED.contains(&service) {
+                let drops = self.drops.counts(service);
+                entries.insert(format!("{label}.dropped"), drops.dropped.to_string());
+                if drops.not_published > 0 {
+                    entries.insert(
+                        format!("{label}.not_published"),
+                        drops.not_published.to_string(),
+                    );
+                }
+            }
             if let Some(first) = counts.first_sequence {
                 entries.insert(format!("{label}.first_sequence"), first.to_string());
             }
         }
+        entries.insert(
+            "samples_dropped".into(),
+            self.drops.total_dropped().to_string(),
+        );
         let writes = self.writer.counts();
         entries.insert("payload_bytes".into(), writes.payload_bytes.to_string());
         entries.insert("flushes".into(), writes.flushes.to_string());
@@ -490,6 +559,7 @@ impl Recording {
     pub fn finish(mut self) -> Result<WriteCounts, RecordingWriteError> {
         // A run without any sample: what was held back, stamped now.
         self.release_held_back()?;
+        self.settle_drops()?;
         let entries = self.summary_entries();
         self.writer.write_metadata("recorder_summary", entries)?;
         self.writer.finish()

@@ -264,6 +264,22 @@ impl Subscriptions {
             }
             recording.on_event(sample, Instant::now())
         })?;
+        // Samples missing from the file (sequence gaps): an event in the
+        // file, and one to the other processes (the launcher counts them).
+        for gap in recording.settle_drops()? {
+            let total = recording.samples_dropped();
+            self.publish_event(
+                EventLevel::Warn,
+                EventCode::SamplesDropped,
+                &format!(
+                    "{} samples {}..={} not received ({} dropped; {total} over all topics so far)",
+                    gap.service.label(),
+                    gap.first,
+                    gap.last,
+                    gap.dropped
+                ),
+            );
+        }
         // Published after every topic is drained: the samples up to `newest`
         // and what answers them are out of the subscriber buffers. Best
         // effort: a plant that misses it only waits longer.
@@ -338,10 +354,15 @@ impl Subscriptions {
                     .try_wait(|_| {})
                     .map_err(|error| RunError::Ipc(format!("listener: {error:?}")))?;
             }
-            if matches!(
-                result,
-                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-            ) {
+            // iceoryx2 reports any EINTR of its wait as `Interrupt` (e.g.
+            // the SIGCONT that resumes a SIGSTOPped recorder): only a real
+            // SIGINT/SIGTERM ends the recording.
+            let terminated = match result {
+                WaitSetRunResult::TerminationRequest => true,
+                WaitSetRunResult::Interrupt => ports::termination_received().is_some(),
+                _ => false,
+            };
+            if terminated {
                 // Take what arrived before the signal, then stop.
                 self.drain_all(recording)?;
                 return Ok(StopReason::Signal);

@@ -15,6 +15,7 @@
 //! the run, and its file reads back complete.
 
 use super::children::ChildProcess;
+use serde::Serialize;
 use shared::contract::ports::{port_counts, sleep, termination_received, termination_signal};
 use shared::contract::ports::{IpcNode, Termination};
 use shared::contract::{ServiceNames, StateSample, STATE_QOS};
@@ -101,16 +102,57 @@ impl RecorderWatch {
     }
 }
 
-/// Why the run is not fully recorded, or `None` if it is: the recorder
-/// subscribed in time, exited 0 after the run (`stopped`: its status and
-/// whether it had to be killed) and left a complete file.
+/// Samples missing from the recording because the recorder did not
+/// receive them (realtime: it fell behind and a subscriber buffer
+/// overflowed), from the `recorder_summary` of its file
+/// (`recorder::drops`; each gap is also a `samples_dropped` event).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct SamplesDropped {
+    /// Over every checked topic.
+    pub total: u64,
+    /// Plant state samples.
+    pub state: u64,
+    /// Controller commands.
+    pub command: u64,
+    /// Plant ground truth.
+    pub ground_truth: u64,
+}
+
+impl SamplesDropped {
+    /// The counts in a `recorder_summary` metadata record; `None` if it
+    /// has none (a recorder of an older build, or a file without summary).
+    fn of(summary: &std::collections::BTreeMap<String, String>) -> Option<Self> {
+        let count = |key: &str| summary.get(key).and_then(|v| v.parse::<u64>().ok());
+        Some(Self {
+            total: count("samples_dropped")?,
+            state: count("state.dropped").unwrap_or(0),
+            command: count("command.dropped").unwrap_or(0),
+            ground_truth: count("ground_truth.dropped").unwrap_or(0),
+        })
+    }
+}
+
+/// What the launcher found of the recording after the run.
+#[derive(Debug, Default)]
+pub struct RecordingCheck {
+    /// Why the run is not fully recorded, or `None` if it is.
+    pub problem: Option<String>,
+    /// Samples the recorder did not receive (`None`: its file has no
+    /// summary to say).
+    pub samples_dropped: Option<SamplesDropped>,
+}
+
+/// Whether the run is fully recorded: the recorder subscribed in time,
+/// exited 0 after the run (`stopped`: its status and whether it had to be
+/// killed), left a complete file, and dropped no sample.
 pub fn recording_problem(
     mcap: &Path,
     stopped: (Option<ExitStatus>, bool),
     watch: &RecorderWatch,
     late: Option<String>,
     recorder_error: Option<&str>,
-) -> Option<String> {
+) -> RecordingCheck {
+    let mut samples_dropped = None;
     let mut problems = Vec::new();
     problems.extend(late);
     let said = recorder_error.map_or(String::new(), |text| format!(": {text}"));
@@ -130,7 +172,20 @@ pub fn recording_problem(
         }
         (None, (Some(_), false)) => {}
     }
-    match recorder::scan::scan_file(mcap) {
+    let scan = recorder::scan::scan_file(mcap);
+    if let Ok(scan) = &scan {
+        samples_dropped = scan
+            .metadata
+            .get("recorder_summary")
+            .and_then(SamplesDropped::of);
+    }
+    if let Some(dropped) = samples_dropped.filter(|d| d.total > 0) {
+        problems.push(format!(
+            "the recorder did not receive {} samples (state {}, command {}, ground truth {}: it fell behind; `samples_dropped` events in the file name each gap)",
+            dropped.total, dropped.state, dropped.command, dropped.ground_truth
+        ));
+    }
+    match scan {
         Err(error) => problems.push(error.to_string()),
         Ok(scan) if scan.is_complete() => {}
         Ok(scan) => {
@@ -149,7 +204,10 @@ pub fn recording_problem(
             ));
         }
     }
-    (!problems.is_empty()).then(|| problems.join("; "))
+    RecordingCheck {
+        problem: (!problems.is_empty()).then(|| problems.join("; ")),
+        samples_dropped,
+    }
 }
 
 /// A file-size limit (`ulimit -f`) makes every write past it fail: the

@@ -150,6 +150,11 @@ event_codes! {
     /// backpressure window for [`crate::contract::backpressure::RECORDER_STALL`];
     /// the plant goes on without waiting for it (the file may miss samples).
     RecorderBehind = 72 => "recorder_behind",
+    /// Recorder: samples of one topic never reached it (their sequence
+    /// numbers jumped: it fell behind and its subscriber buffer
+    /// overflowed, in realtime); the text names the topic, the range and
+    /// the count, `sequence` is the first missing one.
+    SamplesDropped = 73 => "samples_dropped",
 }
 
 /// One event. Type name `mmpc.Event.v1`, 256 bytes, alignment 8.

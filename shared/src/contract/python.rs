@@ -269,6 +269,10 @@ pub fn python_module() -> Result<String, LayoutError> {
         ("EVENT_TEXT_CAPACITY", EVENT_TEXT_CAPACITY),
         ("RUN_ID_CAPACITY", RUN_ID_CAPACITY),
         ("NAME_CAPACITY", NAME_CAPACITY),
+        (
+            "BACKPRESSURE_WINDOW",
+            super::backpressure::WINDOW as usize,
+        ),
     ] {
         let _ = writeln!(out, "{name} = {value}");
     }
@@ -278,6 +282,10 @@ pub fn python_module() -> Result<String, LayoutError> {
         ("STALL_INTERVALS", STALL_INTERVALS),
         ("FINAL_ANSWER_TIMEOUT_S", FINAL_ANSWER_TIMEOUT_S),
         ("REPORT_REFRESH_S", REPORT_REFRESH.as_secs_f64()),
+        (
+            "RECORDER_STALL_S",
+            super::backpressure::RECORDER_STALL.as_secs_f64(),
+        ),
     ] {
         let _ = writeln!(out, "{name} = {value:?}");
     }
@@ -384,6 +392,7 @@ pub fn python_module() -> Result<String, LayoutError> {
         ("events", &EVENTS_QOS),
         ("scenario", &HANDSHAKE_QOS),
         ("plant_report", &HANDSHAKE_QOS),
+        ("recorder_progress", &super::RECORDER_PROGRESS_QOS),
     ] {
         qos_entry(&mut out, topic, qos);
     }
@@ -407,6 +416,7 @@ pub fn python_module() -> Result<String, LayoutError> {
         ("events", &names.events),
         ("scenario", &names.scenario),
         ("plant_report", &names.plant_report),
+        ("recorder_progress", &names.recorder_progress),
     ] {
         let (head, tail) = name.split_once(PLACEHOLDER).unwrap_or((name, ""));
         let _ = writeln!(out, "        \"{topic}\": f\"{head}{{run_id}}{tail}\",");
