@@ -226,3 +226,136 @@ fn python_package_unit_tests_pass() {
     assert!(output.status.success(), "{text}");
     assert!(text.contains("OK"), "{text}");
 }
+
+/// The Python lockstep plant honours the recorder's backpressure
+/// (`RecorderBackpressure` in python/minmax_mpc_plant/runtime.py, the
+/// semantics of shared::contract::backpressure): a fast lockstep run (a
+/// plant that never ends in Θ, thousands of samples per second) under two
+/// busy-loop CPU hogs, with the recorder SIGSTOPped for 1.5 s mid-run — a
+/// plant that did not wait would publish far more than the recorder's
+/// 1024-sample buffers meanwhile — records every sample, counted with the
+/// Python `mcap` reader.
+#[test]
+fn the_python_lockstep_plant_waits_for_the_recorder_and_loses_no_sample() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let stop = Arc::new(AtomicBool::new(false));
+    let hogs: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let id = run_id("python-lossless");
+    let dir = temp_dir(&id);
+    // 6000 samples at the default δ.
+    let scenario = scenario_file(
+        &dir,
+        "policy = \"kaux\"\nmode = \"lockstep\"\nt_max = 99.7\nx0 = [0.0, 0.0, 0.0]\ndisturbance = \"none\"\n",
+    );
+    let scenario = scenario.to_str().unwrap();
+    let file = dir.join("run.mcap");
+    let mut recorder = std::process::Command::new(BIN)
+        .args(["recorder", "record", "--run-id", &id, "--output"])
+        .arg(&file)
+        .args(["--scenario", scenario, "--linger-s", "0.5"])
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let mut controller = spawn(&["controller", "--run-id", &id, "--scenario", scenario]);
+    let mut plant = python_script("tests/python_plant/fast_lockstep_plant.py")
+        .args(["--run-id", &id])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A failed assertion must not leave the run's processes behind.
+    struct StopOnDrop(Vec<u32>);
+    impl Drop for StopOnDrop {
+        fn drop(&mut self) {
+            for pid in &self.0 {
+                for signal in ["-CONT", "-TERM"] {
+                    let _ = std::process::Command::new("kill")
+                        .args([signal, &pid.to_string()])
+                        .stderr(Stdio::null())
+                        .status();
+                }
+            }
+        }
+    }
+    let _stop_on_drop = StopOnDrop(vec![recorder.id(), controller.id(), plant.id()]);
+    // Once the run is going, stop the recorder for 1.5 s (below the 2 s
+    // after which the plant gives up waiting).
+    let names = shared::contract::ServiceNames::new(&id).unwrap();
+    let node = shared::contract::ports::create_node("python-lossless-watcher").unwrap();
+    let states = shared::contract::ports::Receiver::<shared::contract::StateSample>::open(
+        &node,
+        &names.state,
+        &shared::contract::STATE_QOS,
+    )
+    .unwrap();
+    wait_until("sample 500", Duration::from_secs(60), || {
+        std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.sequence >= 500)
+    });
+    let signal = |name: &str| {
+        let status = std::process::Command::new("kill")
+            .args([name, &recorder.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    };
+    let started = Instant::now();
+    signal("-STOP");
+    std::thread::sleep(Duration::from_millis(1500));
+    signal("-CONT");
+    let plant_code = wait_exit(&mut plant, Duration::from_secs(300));
+    let wall = started.elapsed().as_secs_f64();
+    let mut stdout = String::new();
+    use std::io::Read;
+    plant
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    assert_eq!(plant_code, 3, "time limit expected: {stdout}");
+    assert_eq!(wait_exit(&mut recorder, Duration::from_secs(30)), 0);
+    terminate(&controller);
+    let _ = wait_exit(&mut controller, Duration::from_secs(10));
+    stop.store(true, Ordering::Relaxed);
+    for hog in hogs {
+        hog.join().unwrap();
+    }
+    let samples: u64 = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("samples "))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no sample count in {stdout:?}"));
+    assert!(samples > 5000, "{samples}");
+    // How fast the plant ran (a plant that did not wait would have
+    // published about this rate × 1.5 s while the recorder was stopped).
+    eprintln!(
+        "{samples} samples; ≈ {:.0} samples/s from the stop to the end (stop included)",
+        (samples - 500) as f64 / wall
+    );
+    let (sequences, events) = recorded(&file);
+    let expected: Vec<u64> = (0..samples).collect();
+    assert_eq!(
+        sequences.len() as u64,
+        samples,
+        "the file misses {} of {samples} states",
+        samples as i64 - sequences.len() as i64
+    );
+    assert_eq!(sequences, expected);
+    assert!(
+        !events.iter().any(|e| e.contains("recorder_behind")),
+        "the plant gave up waiting: {events:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

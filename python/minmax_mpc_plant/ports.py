@@ -76,6 +76,7 @@ class Reader:
     def __init__(self, node, run_id: str, topic: str, payload):
         pubsub, event = _open(node, contract.service_names(run_id)[topic], payload, contract.QOS[topic])
         self._payload = payload
+        self._pubsub = pubsub
         self._subscriber = pubsub.subscriber_builder().create()
         self._listener = event.listener_builder().create()
         self._waitset = iox2.WaitSetBuilder.new().create(iox2.ServiceType.Ipc)
@@ -87,6 +88,11 @@ class Reader:
         if received is None:
             return None
         return self._payload.from_buffer_copy(received.payload().contents)
+
+    def publisher_count(self) -> int:
+        """How many writers the topic has now (e.g. whether a recorder
+        publishes its progress)."""
+        return self._pubsub.dynamic_config.number_of_publishers
 
     def drain(self):
         """Every value received so far, oldest first."""

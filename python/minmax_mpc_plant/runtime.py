@@ -17,12 +17,19 @@ call to your robot); it does the rest, as the Rust plant runtime does:
 * realtime watchdog: a command answering ``t_j`` is held while
   ``t_k - t_j < timeout``, else ``u = 0`` with ``WATCHDOG`` flagged;
 * the flags (IN_TARGET, LEFT_X, FINAL, TIME_LIMIT, ...), the end of run
-  (FINAL, wait for its answer, linger 300 ms), events and latency figures.
+  (FINAL, wait for its answer, linger 300 ms), events and latency figures;
+* lockstep: the recorder's backpressure, as the Rust plant
+  (shared/src/contract/backpressure.rs): sample k is not published until a
+  living recorder has taken in k - BACKPRESSURE_WINDOW, so the recording
+  loses nothing however loaded the machine; a recorder that takes nothing
+  in for RECORDER_STALL_S is reported (``recorder_behind``) and no longer
+  waited for.
 
 Approximation: X is checked at the samples (a ``step`` that leaves X and
 comes back within one interval is not seen), as for any real robot.
 """
 
+import ctypes
 import math
 import os
 import time
@@ -184,6 +191,60 @@ class Watchdog:
         elif flag != c.StateFlags.WATCHDOG and self.tripped:
             self.tripped, transition = False, "cleared"
         return held, int(flag), transition
+
+
+def must_wait(k: int, recorded: Optional[int]) -> bool:
+    """A lockstep plant about to publish sample k must wait, given the newest
+    sequence the recorder has taken in (None: nothing yet); as
+    ``shared::contract::backpressure::must_wait``."""
+    return k > (c.BACKPRESSURE_WINDOW if recorded is None else recorded + c.BACKPRESSURE_WINDOW)
+
+
+class RecorderBackpressure:
+    """What a lockstep plant knows of the recorder's progress (the newest
+    state sequence it took in, on the ``recorder_progress`` topic, history 1)."""
+
+    # How long one wait for the recorder's progress sleeps, s.
+    POLL_S = 0.005
+
+    def __init__(self, node, run_id: str):
+        self._reader = Reader(node, run_id, "recorder_progress", ctypes.c_uint64)
+        self.recorded: Optional[int] = None
+        # The recorder stalled and was reported: not waited for until it
+        # takes samples in again.
+        self.given_up = False
+
+    def update(self) -> bool:
+        """Takes in the recorder's newest progress; True if it advanced."""
+        before = self.recorded
+        while (value := self._reader.receive()) is not None:
+            v = int(value.value)
+            self.recorded = v if self.recorded is None else max(self.recorded, v)
+        return self.recorded != before
+
+    def hold(self, k: int, report) -> None:
+        """Returns when sample k may be published: the recorder took in
+        k - BACKPRESSURE_WINDOW, or there is no recorder, or it stalled for
+        RECORDER_STALL_S (then ``report(text)`` is called once). Raises
+        :class:`Terminated` on SIGINT/SIGTERM."""
+        if self.update():
+            self.given_up = False
+        if self.given_up or not must_wait(k, self.recorded):
+            return
+        since = time.monotonic()
+        while True:
+            if self._reader.publisher_count() == 0:
+                return  # no recorder (or it left): nothing to wait for
+            self._reader.wait(self.POLL_S)
+            self.update()
+            if not must_wait(k, self.recorded):
+                return
+            if time.monotonic() - since >= c.RECORDER_STALL_S:
+                self.given_up = True
+                report(f"the recorder took in nothing for {c.RECORDER_STALL_S:.1f} s (newest sample "
+                       f"{self.recorded}, plant at {k}): lockstep no longer waits for it, the recording "
+                       f"may miss samples")
+                return
 
 
 def _percentiles(values: List[float]) -> str:
@@ -370,7 +431,17 @@ class PlantRuntime:
         return s
 
     def _lockstep(self) -> None:
+        try:
+            recorder = RecorderBackpressure(self.node, self.run_id)
+        except Exception as error:  # noqa: BLE001 - iceoryx2 raises its own types
+            # A plant that cannot open the topic runs as before (no recorder
+            # can be attached through it either).
+            self.event(c.EventLevel.WARN, c.EventCode.RECORDER_BEHIND,
+                       f"cannot open the recorder's progress topic ({error}): lockstep does not wait for it")
+            recorder = None
         while not self._refused:
+            if recorder is not None:
+                recorder.hold(self.k, lambda text: self.event(c.EventLevel.WARN, c.EventCode.RECORDER_BEHIND, text))
             if self.publish():
                 self.await_final_answer(FINAL_ANSWER_LOCKSTEP_S)
                 return

@@ -1,10 +1,11 @@
-"""The runtime's pure rules: Θ/X, command checks, the watchdog."""
+"""The runtime's pure rules: Θ/X, command checks, the watchdog, the
+recorder's backpressure window."""
 
 import math
 import unittest
 
 from minmax_mpc_plant import contract as c
-from minmax_mpc_plant.runtime import Scenario, Watchdog, check_command, wrap_to_pi
+from minmax_mpc_plant.runtime import Scenario, Watchdog, check_command, must_wait, wrap_to_pi
 
 DELTA = 0.0167
 
@@ -92,3 +93,15 @@ class WatchdogTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class BackpressureTest(unittest.TestCase):
+    def test_the_window_is_the_rust_plants(self):
+        # The examples of shared::contract::backpressure::must_wait.
+        w = c.BACKPRESSURE_WINDOW
+        self.assertEqual(w, 256)
+        self.assertFalse(must_wait(w, None))
+        self.assertTrue(must_wait(w + 1, None))
+        self.assertFalse(must_wait(1000, 1000 - w))
+        self.assertTrue(must_wait(1000, 1000 - w - 1))
+        self.assertEqual(c.RECORDER_STALL_S, 2.0)
