@@ -81,8 +81,12 @@ fn a_stopped_recorder_in_realtime_reports_exactly_the_samples_missing_from_its_f
     let id = run_id("rt-drops");
     let dir = temp_dir(&id);
     let launcher = Process::new(BIN)
-        .args(["run", "--plant", "external", "--mode", "realtime", "--policy", "kaux"])
-        .args(["--delta", "0.002", "--t-max", "7", "--x0", "0,0,0", "--run-id", &id])
+        .args([
+            "run", "--plant", "external", "--mode", "realtime", "--policy", "kaux",
+        ])
+        .args([
+            "--delta", "0.002", "--t-max", "7", "--x0", "0,0,0", "--run-id", &id,
+        ])
         .args(["--json", "--quiet", "--output-dir"])
         .arg(&dir)
         .env("IOX2_LOG_LEVEL", "Error")

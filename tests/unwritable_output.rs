@@ -129,8 +129,8 @@ fn a_disk_that_fills_during_the_run_is_reported_not_recorded_with_the_path_and_t
     assert_eq!(wait_exit(&mut plant, Duration::from_secs(60)), 3);
     let output = launcher.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
-    let summary: serde_json::Value = serde_json::from_slice(&output.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {stderr}"));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&output.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"));
     assert_eq!(output.status.code(), Some(7), "{summary} {stderr}");
     assert_eq!(summary["recorded"], false, "{summary}");
     let why = summary["recording_error"].as_str().unwrap();

@@ -159,8 +159,7 @@ impl DurationSummary {
         // `as` saturates: an infinite or huge value becomes u64::MAX, which
         // `saturating_record` counts at the top of the range.
         let ns = (us * 1e3).round() as u64;
-        self.histogram
-            .saturating_record(ns.min(LATENCY_HIGHEST_NS));
+        self.histogram.saturating_record(ns.min(LATENCY_HIGHEST_NS));
     }
 
     /// The value at quantile `q`, microseconds (the highest value its

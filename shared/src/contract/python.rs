@@ -269,10 +269,7 @@ pub fn python_module() -> Result<String, LayoutError> {
         ("EVENT_TEXT_CAPACITY", EVENT_TEXT_CAPACITY),
         ("RUN_ID_CAPACITY", RUN_ID_CAPACITY),
         ("NAME_CAPACITY", NAME_CAPACITY),
-        (
-            "BACKPRESSURE_WINDOW",
-            super::backpressure::WINDOW as usize,
-        ),
+        ("BACKPRESSURE_WINDOW", super::backpressure::WINDOW as usize),
     ] {
         let _ = writeln!(out, "{name} = {value}");
     }
