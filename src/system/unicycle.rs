@@ -197,7 +197,7 @@ mod tests {
                 run_id: "b".into(),
                 mode: ClockMode::Lockstep,
                 x0: vec![0.3, -0.2, 2.5],
-                delta: Some(0.02),
+                delta: Some(0.015),
                 formulas: Formulas::Literal,
                 watchdog_timeout: Some(0.5),
                 ..Scenario::default()
