@@ -283,7 +283,7 @@ mod tests {
             outcome: Outcome::TimeLimit,
             samples: 0,
             t_final_s: 0.0,
-            x_final: [0.0; 3],
+            x_final: vec![0.0; 3],
             cost: 0.0,
             overruns: 0,
             max_lateness_us: 0.0,
