@@ -15,6 +15,9 @@
 //! bit for bit. The scaling table runs the strong adversary (`N_c = 1, 2`)
 //! with 1, 2 and all cores' threads (`-- --threads N` adds a count) and
 //! checks that every thread count returns the 1-thread results.
+//! `BENCH_VALUES=FILE` appends every solve's value to FILE (one line per
+//! solve: `N_c adversary workload index bits value`), to compare two builds
+//! state by state.
 //! `BENCH_FILTER=2/strong` runs only the main-table rows whose `N_c/adversary`
 //! contains the text (`BENCH_FILTER=scaling`: only the scaling table).
 
@@ -123,6 +126,8 @@ struct Samples {
     steps: Vec<f64>,
     lower_bound_steps: u64,
     digest: Digest,
+    /// Each solve's value, in solve order (for `BENCH_VALUES`).
+    values: Vec<f64>,
 }
 
 impl Samples {
@@ -133,6 +138,7 @@ impl Samples {
             steps: Vec::new(),
             lower_bound_steps: 0,
             digest: Digest::new(),
+            values: Vec::new(),
         }
     }
 
@@ -144,6 +150,7 @@ impl Samples {
             self.steps.push(r.counts.steps as f64);
             self.lower_bound_steps += r.counts.lower_bound_steps;
             self.digest.result(r);
+            self.values.push(r.value);
         } else if let Some(t) = self.times.get_mut(index) {
             *t = t.min(us);
         }
@@ -249,9 +256,25 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
         steps,
         lower_bound_steps,
         digest,
+        values,
     } = samples;
     if times.is_empty() || steps.is_empty() {
         return;
+    }
+    if let Ok(path) = std::env::var("BENCH_VALUES") {
+        // One line per solve: `N_c adversary workload index value-bits value`.
+        let mut text = String::new();
+        for (i, v) in values.iter().enumerate() {
+            text += &format!("{nc} {name} {workload} {i} {:016x} {v:.9}\n", v.to_bits());
+        }
+        let appended = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .and_then(|mut file| std::io::Write::write_all(&mut file, text.as_bytes()));
+        if let Err(error) = appended {
+            eprintln!("BENCH_VALUES {path}: {error}");
+        }
     }
     let n = times.len();
     let mean = times.iter().sum::<f64>() / n as f64;
