@@ -145,6 +145,107 @@ fn pruned_values_equal_unpruned_evaluations_of_the_returned_and_every_first_cont
     }
 }
 
+/// Stage 2 is exact for the default adversary: on 200 cold states with
+/// `N_c = 2`, `V` equals the minimum, over the `2^M` first controls and every
+/// assignment of controls to the stage-1 branch nodes that one `Λ2`
+/// realises (the same LP, margin and bound as the solver), of the strategy
+/// evaluated afresh without any budget. The `k_aux` strategy (`Λ = 0`) is
+/// one of them. An early budget hit that gave up the remaining nodes' first
+/// values (`+∞`) lost such assignments and returned more.
+#[test]
+fn the_default_two_stage_value_is_the_minimum_over_all_realisable_assignments() {
+    let m = model();
+    let settings = SolverSettings::default_adversary(2);
+    let controls = [[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]];
+    let (d_min, d_max) = (m.disturbance_min()[0], m.disturbance_max()[0]);
+    let levels: Vec<f64> = settings
+        .branch_levels
+        .iter()
+        .map(|&l| if l >= 0.0 { l * d_max } else { -l * d_min })
+        .collect();
+    let mut lp = controller::solver::lp::LpWorkspace::new(levels.len(), 3);
+    let mut solver = Solver::new(m, settings.clone()).unwrap();
+    let mut compared = 0;
+    for (i, x) in random_states(200, 31, 1.0).iter().enumerate() {
+        let x = m.normalize_state(x);
+        solver.reset_warm_start();
+        let r = solver.solve(&x, None).unwrap().clone();
+        if m.in_target(&x) || r.kept_plan {
+            continue;
+        }
+        compared += 1;
+        let mut least = f64::INFINITY;
+        for u in controls {
+            let lambda1 = first_control(&m, &x, u);
+            let u = SVector::from(u);
+            let nodes: Vec<UnicycleState> = levels
+                .iter()
+                .map(|&d| m.step(&x, &u, &SVector::from([d]), m.params().delta))
+                .filter(|out| out.stayed_in_state_constraint && !m.in_target(&out.state))
+                .map(|out| out.state)
+                .collect();
+            for code in 0..controls.len().pow(nodes.len() as u32) {
+                let wanted: Vec<usize> = (0..nodes.len()).map(|n| code >> (2 * n) & 3).collect();
+                let Some(lambda2) = realise(&m, &mut lp, &settings, &nodes, &wanted) else {
+                    continue;
+                };
+                let mut fresh = Solver::new(m, settings.clone()).unwrap();
+                least = least.min(fresh.evaluate(&x, &[lambda1, lambda2]));
+            }
+        }
+        assert_eq!(
+            r.value.to_bits(),
+            least.to_bits(),
+            "state {i} {x:?}: V {} but the best realisable assignment is worth {least}",
+            r.value
+        );
+    }
+    assert!(compared >= 150, "only {compared} states compared");
+}
+
+/// A `Λ2` giving control `wanted[n]` (bit `j` = component `j` at its
+/// maximum) at `nodes[n]`, by the solver's LP per component, verified.
+fn realise(
+    m: &shared::unicycle::Unicycle,
+    lp: &mut controller::solver::lp::LpWorkspace,
+    settings: &SolverSettings,
+    nodes: &[UnicycleState],
+    wanted: &[usize],
+) -> Option<shared::model::Lambda<2, 3>> {
+    let mut lambda = shared::model::Lambda::<2, 3>::zero();
+    for j in 0..2 {
+        let aux: Vec<f64> = nodes.iter().map(|x| m.sigma_aux(x)[j]).collect();
+        let signs: Vec<f64> = wanted
+            .iter()
+            .map(|w| if w >> j & 1 == 1 { 1.0 } else { -1.0 })
+            .collect();
+        if aux
+            .iter()
+            .zip(&signs)
+            .all(|(a, s)| (*a >= 0.0) == (*s > 0.0))
+        {
+            continue; // the zero row gives these signs
+        }
+        let (offset, gain) = lp.separating_row(
+            nodes,
+            &aux,
+            &signs,
+            settings.sign_margin,
+            settings.lambda_bound,
+        )?;
+        lambda.offset[j] = offset;
+        for i in 0..3 {
+            lambda.gain[(j, i)] = gain[i];
+        }
+    }
+    let reproduces = nodes.iter().zip(wanted).all(|(x, &w)| {
+        let u = shared::model::k_lambda(m, &lambda, x);
+        let bits = (u[0] > 0.0) as usize | ((u[1] > 0.0) as usize) << 1;
+        bits == w
+    });
+    reproduces.then_some(lambda)
+}
+
 /// A `Λ1` whose bang–bang value at `x` is `u` (only `x` matters for `Λ1`).
 fn first_control(
     m: &shared::unicycle::Unicycle,

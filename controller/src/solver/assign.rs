@@ -45,7 +45,7 @@ where
 {
     let count = ctx.controls.len();
     let lambda = ws.lambdas[stage];
-    let complete = super::search::reorders(ctx);
+    let complete = super::search::stage_two_exact(ctx);
     if known.is_none() && ws.pool.is_some() {
         // Prefetch the first pass's leaves (see `pool`).
         for n in 0..ws.nodes.len() {
@@ -94,12 +94,12 @@ where
             // The first assignment already reached the budget; this node's
             // value is left to the second pass (NaN), under the same budget
             // as its other controls: it may still be part of an assignment
-            // below the budget. (`+∞` here loses such assignments whenever
-            // an earlier node reached the budget, so the result depends on
-            // the incumbent; kept where the search order is the natural
-            // one, whose results the golden files hold.)
+            // below the budget. (`+∞` here would lose such assignments
+            // whenever an earlier node reached the budget.)
             continue;
         } else {
+            // Too many assignments for `exhaustive`: the local search is
+            // not exact anyway, and these values would cost leaves.
             f64::INFINITY
         };
         ws.q[n * count + c as usize] = q;

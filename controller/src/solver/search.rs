@@ -329,10 +329,20 @@ where
 pub(crate) fn reorders<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
 ) -> bool {
+    !ctx.segment_bounds.is_empty() && stage_two_exact(ctx)
+}
+
+/// Whether the stage-2 search is exact over the scenario set, for either
+/// adversary: its assignments fit [`exhaustive`] (and their sign patterns
+/// one code word), so `fill_q` completes the first pass's values past an
+/// early budget hit in its second pass instead of giving up on them, and
+/// every assignment below the budget is a candidate.
+pub(crate) fn stage_two_exact<D, const N: usize, const M: usize, const P: usize>(
+    ctx: &Context<D, N, M, P>,
+) -> bool {
     let controls = ctx.controls.len();
     let nodes = ctx.branch_d.len();
-    !ctx.segment_bounds.is_empty()
-        && nodes * M <= 64
+    nodes * M <= 64
         && (ctx.nc == 1
             || (controls as f64).powi(nodes as i32) <= super::workspace::MAX_COMBOS as f64)
 }
