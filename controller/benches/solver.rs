@@ -15,15 +15,14 @@
 //! bit for bit. The scaling table runs the strong adversary (`N_c = 1, 2`)
 //! with 1, 2 and all cores' threads (`-- --threads N` adds a count) and
 //! checks that every thread count returns the 1-thread results.
-//! `BENCH_VALUES=FILE` appends every solve's value to FILE (one line per
-//! solve: `N_c adversary workload index bits value`), to compare two builds
-//! state by state.
+//! `BENCH_VALUES=FILE` appends every solve's state, value and result digest
+//! to FILE (one line per solve), to compare two builds state by state.
 //! `BENCH_FILTER=2/strong` runs only the main-table rows whose `N_c/adversary`
 //! contains the text (`BENCH_FILTER=scaling`: only the scaling table).
 
 use controller::solver::{SolveResult, Solver, SolverSettings, WithoutFastPath};
 use shared::disturbance::{unit_interval, DisturbanceSpec};
-use shared::model::{BangBangDesign, Model};
+use shared::model::{BangBangDesign, Model, State};
 use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -126,8 +125,9 @@ struct Samples {
     steps: Vec<f64>,
     lower_bound_steps: u64,
     digest: Digest,
-    /// Each solve's value, in solve order (for `BENCH_VALUES`).
-    values: Vec<f64>,
+    /// Each solve's state, value and result digest, in solve order (for
+    /// `BENCH_VALUES`).
+    values: Vec<(State<3>, f64, u64)>,
 }
 
 impl Samples {
@@ -143,14 +143,23 @@ impl Samples {
     }
 
     /// Records solve `index` of repeat `repeat`.
-    fn push(&mut self, repeat: usize, index: usize, us: f64, r: &SolveResult<3, 2, 1>) {
+    fn push(
+        &mut self,
+        repeat: usize,
+        index: usize,
+        us: f64,
+        x: &State<3>,
+        r: &SolveResult<3, 2, 1>,
+    ) {
         if repeat == 0 {
             self.times.push(us);
             self.leaves += r.counts.scenarios;
             self.steps.push(r.counts.steps as f64);
             self.lower_bound_steps += r.counts.lower_bound_steps;
             self.digest.result(r);
-            self.values.push(r.value);
+            let mut one = Digest::new();
+            one.result(r);
+            self.values.push((*x, r.value, one.0));
         } else if let Some(t) = self.times.get_mut(index) {
             *t = t.min(us);
         }
@@ -206,7 +215,7 @@ fn main() {
                     let t = Instant::now();
                     if let Ok(r) = solver.solve(x, None) {
                         let us = t.elapsed().as_secs_f64() * 1e6;
-                        cold_samples.push(repeat, i, us, r);
+                        cold_samples.push(repeat, i, us, x, r);
                     }
                 }
             }
@@ -229,7 +238,7 @@ fn main() {
                         let t = Instant::now();
                         let Ok(r) = solver.solve(&x, None) else { break };
                         let us = t.elapsed().as_secs_f64() * 1e6;
-                        loop_samples.push(repeat, index, us, r);
+                        loop_samples.push(repeat, index, us, &x, r);
                         index += 1;
                         let u = r.control;
                         let d = nalgebra::SVector::from([spec.value(k as u64, d_max)]);
@@ -262,10 +271,16 @@ fn report(nc: usize, name: &str, workload: &str, samples: &mut Samples) {
         return;
     }
     if let Ok(path) = std::env::var("BENCH_VALUES") {
-        // One line per solve: `N_c adversary workload index value-bits value`.
+        // One line per solve: `N_c adversary workload index state-bits
+        // value-bits value result-digest`.
         let mut text = String::new();
-        for (i, v) in values.iter().enumerate() {
-            text += &format!("{nc} {name} {workload} {i} {:016x} {v:.9}\n", v.to_bits());
+        for (i, (x, v, d)) in values.iter().enumerate() {
+            let state: Vec<String> = x.iter().map(|c| format!("{:016x}", c.to_bits())).collect();
+            text += &format!(
+                "{nc} {name} {workload} {i} {} {:016x} {v:.9} {d:016x}\n",
+                state.join(","),
+                v.to_bits()
+            );
         }
         let appended = std::fs::OpenOptions::new()
             .create(true)
