@@ -234,8 +234,8 @@ where
         *slot = ((first + i) % count) as ControlIndex;
     }
     if reorders(ctx) {
-        for i in 0..count {
-            ws.first_guess[i] = nominal(ctx, ws, x, order[i]);
+        for (i, &c) in order[..count].iter().enumerate() {
+            ws.first_guess[i] = nominal(ctx, ws, x, c);
         }
         // Insertion sort by the guess (stable: ties keep the natural order).
         for i in 1..count {
