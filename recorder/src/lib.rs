@@ -20,8 +20,8 @@
 
 pub mod cli;
 pub mod clock;
-pub mod file_thread;
 pub mod drops;
+pub mod file_thread;
 pub mod foxglove;
 pub mod inspect;
 pub mod layout;

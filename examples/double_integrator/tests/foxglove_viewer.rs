@@ -26,15 +26,28 @@ const BIN: &str = env!("CARGO_BIN_EXE_double_integrator");
 fn run_three_processes(dir: &Path) -> PathBuf {
     let run_id = format!("fv-di-{}", std::process::id());
     let output = Command::new(BIN)
-        .args(["run", "--mode", "lockstep", "--run-id", &run_id, "--json", "--output-dir"])
+        .args([
+            "run",
+            "--mode",
+            "lockstep",
+            "--run-id",
+            &run_id,
+            "--json",
+            "--output-dir",
+        ])
         .arg(dir)
         .env("IOX2_LOG_LEVEL", "Error")
         .stderr(Stdio::inherit())
         .output()
         .expect("run the double integrator");
     let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "the run failed ({}): {stdout}", output.status);
-    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).expect("the run's JSON summary");
+    assert!(
+        output.status.success(),
+        "the run failed ({}): {stdout}",
+        output.status
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.trim()).expect("the run's JSON summary");
     PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
 }
 use support::{check_recording, file_facts, require_tools, temp_dir, view};
