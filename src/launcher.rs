@@ -474,7 +474,12 @@ fn watch(
         // lockstep thousands of times a second) for a line it prints twice
         // a second. The final sample is seen within one period; the plant
         // keeps its ports open 300 ms after it.
-        let _ = sleep(node, WATCH_PERIOD);
+        if !sleep(node, WATCH_PERIOD) {
+            // `sleep` took the signal from the node: it must not be lost.
+            if let Some(signal) = shared::contract::ports::termination_received() {
+                return Ok(Watched::Interrupted(signal));
+            }
+        }
         if progress.step(Duration::ZERO)? {
             return finish(progress);
         }

@@ -44,7 +44,7 @@ use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -170,6 +170,12 @@ const NO_CHANNEL: u16 = u16::MAX;
 /// An mcap error with its cause: the crate's I/O error says only "I/O
 /// error from writing", the OS error is its source.
 fn describe(error: &mcap::McapError) -> String {
+    // An I/O error is told by its OS cause alone: mcap's own wording ("I/O
+    // error from writing, or reading a compression stream") adds nothing
+    // and pushed the cause past the end of the recorder's error event.
+    if let mcap::McapError::Io(cause) = error {
+        return cause.to_string();
+    }
     match std::error::Error::source(error) {
         Some(cause) => format!("{error}: {cause}"),
         None => error.to_string(),
@@ -202,6 +208,9 @@ pub struct RecordingWriter {
     counts: WriteCounts,
     /// How often the receive thread waited for the file writer thread.
     stalls: Arc<WriterStalls>,
+    /// The file thread's switch: while `true`, a flush waits until the
+    /// bytes are in the file.
+    synchronous: Arc<AtomicBool>,
     path: PathBuf,
 }
 
@@ -251,6 +260,7 @@ impl RecordingWriter {
         synchronous.store(false, Ordering::Relaxed);
         Ok(Self {
             stalls,
+            synchronous,
             mcap: Some(mcap),
             failure: None,
             channel_ids: None,
@@ -413,6 +423,17 @@ impl RecordingWriter {
         self.last_flush = now;
         self.counts.flushes += 1;
         Ok(())
+    }
+
+    /// Like [`Self::flush`], then waits until the writer thread has put
+    /// every byte into the file (a plain flush only hands them over): what
+    /// a caller needs that reads the file next, or that must know the
+    /// bytes survive a SIGKILL of this process.
+    pub fn flush_and_wait(&mut self, now: Instant) -> Result<(), RecordingWriteError> {
+        self.synchronous.store(true, Ordering::Relaxed);
+        let flushed = self.flush(now);
+        self.synchronous.store(false, Ordering::Relaxed);
+        flushed
     }
 
     /// Flushes if `flush_interval` has passed since the last flush; returns

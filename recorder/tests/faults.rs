@@ -33,7 +33,10 @@ fn a_killed_recorder_leaves_a_file_readable_up_to_the_last_flush() {
     let path = temp_path("killed");
     let mut recording = start(&path, WriterSettings::DEFAULT);
     feed(&mut recording, 120, DELTA);
-    recording.writer_mut().flush(Instant::now()).expect("flush");
+    recording
+        .writer_mut()
+        .flush_and_wait(Instant::now())
+        .expect("flush");
     let flushed_bytes = std::fs::metadata(&path).expect("meta").len();
     for k in 120..150 {
         recording
