@@ -35,9 +35,7 @@ use reference::{kaux_reference, KauxReference};
 use serde::Serialize;
 use shared::contract::handshake::{FINAL_ANSWER_TIMEOUT_S, PLANT_GRACE_S};
 use shared::contract::liveness::Liveness;
-use shared::contract::ports::{
-    create_run_node, port_counts, sleep, termination_signal, Termination,
-};
+use shared::contract::ports::{create_run_node, port_counts, termination_signal, Termination};
 use shared::contract::stale;
 use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
 use shared::model::{BangBangDesign, State};
@@ -469,18 +467,13 @@ fn watch(
     let mut plant_gone_since: Option<(Instant, String)> = None;
     let grace = Duration::from_secs_f64(PLANT_GRACE_S);
     loop {
-        // A timer, not the state listener: woken by every sample, the
-        // launcher took a core from plant and controller at each send (in
-        // lockstep thousands of times a second) for a line it prints twice
-        // a second. The final sample is seen within one period; the plant
-        // keeps its ports open 300 ms after it.
-        if !sleep(node, WATCH_PERIOD) {
-            // `sleep` took the signal from the node: it must not be lost.
-            if let Some(signal) = shared::contract::ports::termination_received() {
-                return Ok(Watched::Interrupted(signal));
-            }
-        }
-        if progress.step(Duration::ZERO)? {
+        // Woken by the state listener (at most WATCH_PERIOD apart), so the
+        // events are drained as fast as they come: on a 100 ms timer alone
+        // a refused lockstep run's per-sample stop events overflowed the
+        // launcher's event buffer and took the refusal with them. Taking
+        // the launcher off the plant's wake-ups needs its own event source
+        // first.
+        if progress.step(WATCH_PERIOD)? {
             return finish(progress);
         }
         if let Some(why) = &progress.refusal {
