@@ -116,6 +116,14 @@ fn remove_service_files(
             continue;
         };
         let Some(name) = recorded_service_name(&content) else {
+            // Killed between creating the file and writing its content: no
+            // name to match, and no living creator (creation writes within
+            // milliseconds, and the file is older than `min_age`). It
+            // blocks its service for every run alike, so it goes whoever
+            // asks.
+            if only_being_created && creating && std::fs::remove_file(&path).is_ok() {
+                removed.push(format!("(a nameless half-created file {})", path.display()));
+            }
             continue;
         };
         if belongs(name) && std::fs::remove_file(&path).is_ok() {
@@ -246,31 +254,56 @@ mod tests {
 
     #[test]
     fn removes_only_old_half_created_files_of_the_given_run() {
+        // Every file here is made two hours old and the removals ask for an
+        // age of an hour or more, so no other test's fresh file is touched.
         let (dir, suffix) = service_files();
         std::fs::create_dir_all(&dir).unwrap();
+        let aged = |path: &std::path::Path, mode: u32| {
+            let file = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+            file.set_modified(SystemTime::now() - Duration::from_secs(7200))
+                .unwrap();
+            drop(file);
+            std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode)).unwrap();
+        };
         let write = |stem: &str, service: &str, mode: u32| {
             let path = dir.join(format!(
                 "iox2_staletest_{stem}_{}{suffix}",
                 std::process::id()
             ));
             std::fs::write(&path, format!("service_name = \"{service}\"\n")).unwrap();
-            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).unwrap();
+            aged(&path, mode);
             path
         };
         let run = format!("stale-test-{}", std::process::id());
         let half = write("half", &format!("mmpc/{run}/plant/state"), 0o600);
         let done = write("done", &format!("mmpc/{run}/plant/state"), 0o400);
         let other = write("other", "mmpc/another-run/plant/state", 0o600);
+        // Killed between creating the file and writing its name.
+        let nameless = dir.join(format!(
+            "iox2_staletest_nameless_{}{suffix}",
+            std::process::id()
+        ));
+        std::fs::write(&nameless, b"").unwrap();
+        aged(&nameless, 0o600);
         let prefix = format!("mmpc/{run}/");
         // Too young: nothing is removed.
         let removed =
-            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3600))
+            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3 * 3600))
                 .unwrap();
         assert!(removed.is_empty());
         let removed =
-            remove_half_created_services(|n| n.starts_with(&prefix), Duration::ZERO).unwrap();
-        assert_eq!(removed, vec![format!("mmpc/{run}/plant/state")]);
+            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3600))
+                .unwrap();
+        assert_eq!(removed.len(), 2, "{removed:?}");
+        assert!(
+            removed.contains(&format!("mmpc/{run}/plant/state")),
+            "{removed:?}"
+        );
         assert!(!half.exists());
+        assert!(
+            !nameless.exists(),
+            "a nameless half-created file blocks its service for good"
+        );
         assert!(done.exists(), "a finalised service must stay");
         assert!(other.exists(), "another run's file must stay");
         for path in [done, other] {
