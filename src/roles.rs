@@ -97,7 +97,9 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
             recorder::cli::RecorderCommand::Layout { model } => Ok(model.clone()),
             _ => Ok(None),
         },
-        Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => Ok(None),
+        Role::Replay(args) => Ok(replay::model_of(args)),
+        Role::Experiments(args) => Ok(args.model.clone()),
+        Role::Conformance(_) => Ok(None),
     }
 }
 
@@ -204,9 +206,11 @@ where
 ///
 /// `run`, `plant` and `controller` are generic; the recorder role is the
 /// recorder's own. `sim` keeps the unicycle's defaults (its start state and
-/// the formulas in the report) for the unicycle; `experiments`, `replay`
-/// and `conformance` are the unicycle's only so far, and another model gets
-/// a bad-input error naming it.
+/// the formulas in the report) for the unicycle; `replay` runs the model
+/// the recording names (or `--model`); `experiments` runs the unicycle's
+/// own (its named states and plots) for the unicycle and the generic tables
+/// from the X0 grid for another model; `conformance` is the unicycle's
+/// only so far, and another model gets a bad-input error naming it.
 pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     role: Role,
@@ -230,13 +234,12 @@ where
         Role::Sim(args) if unicycle => sim::run(args),
         Role::Sim(args) => sim::run_for(system, args, None),
         Role::Experiments(args) if unicycle => experiments::run(args),
-        Role::Replay(args) if unicycle => replay::run(args),
+        Role::Experiments(args) => experiments::model::run_for(system, args),
+        Role::Replay(args) => replay::run_for(system, args),
         Role::Conformance(args) if unicycle => conformance::run(args),
-        Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => {
-            Err(exit::bad_input(format!(
-                "model '{}': this role is not generic over the model yet (the unicycle's only)",
-                system.name()
-            )))
-        }
+        Role::Conformance(_) => Err(exit::bad_input(format!(
+            "model '{}': this role is not generic over the model yet (the unicycle's only)",
+            system.name()
+        ))),
     }
 }

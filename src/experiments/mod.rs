@@ -8,8 +8,13 @@
 //! markdown tables ([`table`]), SVG plots ([`plots`], [`worst_case`]) and
 //! the adversary study ([`adversary`]). MPC rows appear as soon as the controller can
 //! build the MPC policy; until then they are listed as unavailable.
+//!
+//! That is the unicycle's: its named states and plots draw its geometry.
+//! Any other registered system runs [`model`]: the same closed loops from
+//! its own X0 grid, with the tables (not the plots).
 
 pub mod adversary;
+pub mod model;
 pub mod plots;
 pub mod runs;
 pub mod states;
@@ -29,8 +34,15 @@ use std::process::ExitCode;
 #[derive(Debug, Clone, Args)]
 pub struct ExperimentsArgs {
     /// Output directory (created if missing; files in it are overwritten).
-    #[arg(long, default_value = "docs/results")]
-    pub out: PathBuf,
+    /// Default: docs/results for the unicycle, results/<model> for another model.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The model (default: the binary's default model).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Print one JSON summary instead of the text (another model than the unicycle only).
+    #[arg(long)]
+    pub json: bool,
     /// Reduced run: three states, two disturbances, shorter t-max.
     #[arg(long)]
     pub quick: bool,
@@ -115,9 +127,18 @@ pub fn run(args: ExperimentsArgs) -> anyhow::Result<ExitCode> {
             )));
         }
     }
+    if args.json {
+        return Err(bad_input(
+            "--json: the unicycle's experiments write docs/results/ and print text only",
+        ));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("docs/results"));
     let plan = default_plan(args.quick, args.t_max)?;
-    let outcome = run_plan(&plan, &args.out, !args.no_adversary_study)?;
-    print_summary(&plan, &outcome, &args.out);
+    let outcome = run_plan(&plan, &out, !args.no_adversary_study)?;
+    print_summary(&plan, &outcome, &out);
     Ok(ExitCode::SUCCESS)
 }
 

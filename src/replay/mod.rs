@@ -26,6 +26,7 @@ pub mod report;
 
 use crate::exit::bad_input;
 use crate::launcher::children::ChildProcess;
+use crate::system::System;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use compare::Comparison;
@@ -67,6 +68,9 @@ pub struct ReplayArgs {
     /// Replace the recorded adversary.
     #[arg(long, value_enum)]
     pub adversary: Option<AdversaryKind>,
+    /// The model to replay with (default: the one the recording's metadata names).
+    #[arg(long)]
+    pub model: Option<String>,
     /// Run id of the replay's services (default: generated, `replay-…`).
     #[arg(long)]
     pub run_id: Option<String>,
@@ -115,8 +119,31 @@ fn seconds(flag: &str, value: f64) -> anyhow::Result<Duration> {
     }
 }
 
-/// Runs `replay`.
+/// Runs `replay` for the built-in unicycle.
 pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    run_for(&crate::system::unicycle::UnicycleSystem, args)
+}
+
+/// The model a replay of `args` runs: `--model`, else the one the
+/// recording's metadata names (`None` if the file cannot be read: the
+/// replay reports that in its own words).
+pub fn model_of(args: &ReplayArgs) -> Option<String> {
+    args.model.clone().or_else(|| {
+        recorder::read::read_run(&args.file)
+            .ok()
+            .map(|run| run.model().to_string())
+    })
+}
+
+/// Runs `replay` for `system`: the recording's states, which must have the
+/// model's `N` components, republished to a controller of `system`.
+pub fn run_for<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: ReplayArgs,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
         return Err(bad_input(format!(
             "--tolerance {}: must be a finite number >= 0",
@@ -130,6 +157,20 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     };
     let recorded = recorder::read::read_run(&args.file).map_err(|e| bad_input(e.to_string()))?;
     let plan = plan::plan(&recorded, args.include_unanswered);
+    if let Some(step) = plan
+        .steps
+        .iter()
+        .find(|step| step.sample.state_dim as usize != N)
+    {
+        return Err(bad_input(format!(
+            "{}: sample {} has {} state components, model '{}' has {N} (the recording names model '{}'; --model chooses another)",
+            args.file.display(),
+            step.sample.sequence,
+            step.sample.state_dim,
+            system.name(),
+            recorded.model()
+        )));
+    }
     if plan.comparable() == 0 {
         return Err(bad_input(format!(
             "{}: no state sample on '/plant/state' has a recorded answer on '/controller/command'; nothing to compare",
@@ -152,7 +193,16 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         nc: args.nc,
         adversary: args.adversary,
     };
-    let scenario = peer::controller_scenario(&recorded, &overrides, &run_id)?;
+    let scenario = peer::controller_scenario(&recorded, &overrides, &run_id, system.name())?;
+    // The model's own checks (its parameters, x0, the disturbance bound,
+    // N_c against its limit) before a controller is started on it.
+    crate::system::resolve_model(system, &scenario).map_err(|e| {
+        bad_input(format!(
+            "controller configuration (from {} and flags), model '{}': {e}",
+            args.file.display(),
+            system.name()
+        ))
+    })?;
     let names = ServiceNames::new(&run_id).map_err(|e| bad_input(format!("--run-id: {e}")))?;
     let dir = std::env::temp_dir().join("minmax-mpc-replay").join(&run_id);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -209,6 +259,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
                 ControllerFlag::External => "external",
             },
             run_id,
+            model: system.name().to_string(),
             policy: format!("{:?}", scenario.policy).to_lowercase(),
             nc: scenario.nc,
             adversary: format!("{:?}", scenario.adversary).to_lowercase(),

@@ -4,10 +4,12 @@
 //! attachment (the resolved scenario the launcher wrote, so formulas, δ,
 //! policy, `N_c` and adversary are exactly those of the run), or, for a
 //! file without it, the `run` metadata record (`policy`, `nc`,
-//! `adversary`, `formulas`, `delta_s`). Flags then override single values,
-//! which is how a replay checks a *changed* controller against a recording.
-//! Only the run id is always replaced, so the replay never talks to a live
-//! run.
+//! `adversary`, `delta_s`, and the model's parameters: the unicycle's
+//! `formulas`, another model's `model.params.*`). Flags then override single
+//! values, which is how a replay checks a *changed* controller against a
+//! recording. The run id is always replaced, so the replay never talks to a
+//! live run, and the model is the one the replay runs (the recording's, or
+//! `--model`), so the controller it starts runs that system.
 
 use crate::exit::bad_input;
 use controller::policy::{AdversaryKind, PolicyKind};
@@ -25,13 +27,15 @@ pub struct Overrides {
     pub adversary: Option<AdversaryKind>,
 }
 
-/// The recorded run's scenario, with `overrides` applied and `run_id` as
-/// its run id, validated. Every error is bad input naming the file and the
-/// key.
+/// The recorded run's scenario, with `overrides` applied, `run_id` as its
+/// run id and `model` as its model's name, validated (what holds for every
+/// model; the model's own checks are the caller's). Every error is bad
+/// input naming the file and the key.
 pub fn controller_scenario(
     run: &RecordedRun,
     overrides: &Overrides,
     run_id: &str,
+    model: &str,
 ) -> anyhow::Result<Scenario> {
     let file = run.path.display();
     let mut scenario = match &run.scenario_toml {
@@ -61,6 +65,7 @@ pub fn controller_scenario(
         };
     }
     scenario.run_id = run_id.to_string();
+    scenario.model.name = model.to_string();
     scenario.validate().map_err(|e| {
         bad_input(format!(
             "controller configuration (from {file} and flags): {e}"
@@ -91,18 +96,36 @@ fn from_metadata(run: &RecordedRun) -> anyhow::Result<Scenario> {
         "strong" => ScenarioAdversary::Strong,
         other => return Err(invalid("adversary", other)),
     };
-    let formulas = get("formulas")?;
     let delta = get("delta_s")?;
-    Ok(Scenario {
+    // Only the unicycle's metadata has `formulas`; another model's
+    // parameters are its `model.params.KEY = VALUE` entries, each value a
+    // TOML literal as the recorder wrote it.
+    let formulas = match run.run_metadata.get("formulas") {
+        Some(formulas) => formulas
+            .parse()
+            .map_err(|_| invalid("formulas", formulas))?,
+        None => shared::unicycle::Formulas::default(),
+    };
+    let mut params = toml::Table::new();
+    for (key, value) in &run.run_metadata {
+        if let Some(name) = key.strip_prefix("model.params.") {
+            let parsed: toml::Table =
+                toml::from_str(&format!("v = {value}")).map_err(|_| invalid(key, value))?;
+            if let Some(value) = parsed.get("v") {
+                params.insert(name.to_string(), value.clone());
+            }
+        }
+    }
+    let mut scenario = Scenario {
         policy,
         nc: nc.parse().map_err(|_| invalid("nc", nc))?,
         adversary,
-        formulas: formulas
-            .parse()
-            .map_err(|_| invalid("formulas", formulas))?,
+        formulas,
         delta: Some(delta.parse().map_err(|_| invalid("delta_s", delta))?),
         ..Scenario::default()
-    })
+    };
+    scenario.model.params = params;
+    Ok(scenario)
 }
 
 #[cfg(test)]
@@ -131,7 +154,8 @@ mod tests {
             Some("run_id = \"old\"\npolicy = \"mpc\"\nnc = 3\ndelta = 0.01\n"),
             &[],
         );
-        let s = controller_scenario(&recorded, &Overrides::default(), "new").expect("valid");
+        let s = controller_scenario(&recorded, &Overrides::default(), "new", "unicycle")
+            .expect("valid");
         assert_eq!(
             (s.policy, s.nc, s.delta),
             (ScenarioPolicy::Mpc, 3, Some(0.01))
@@ -142,7 +166,7 @@ mod tests {
             nc: Some(1),
             adversary: Some(AdversaryKind::Strong),
         };
-        let s = controller_scenario(&recorded, &changed, "new").expect("valid");
+        let s = controller_scenario(&recorded, &changed, "new", "unicycle").expect("valid");
         assert_eq!(
             (s.policy, s.nc, s.adversary),
             (ScenarioPolicy::Kaux, 1, ScenarioAdversary::Strong)
@@ -161,15 +185,52 @@ mod tests {
                 ("delta_s", "0.012"),
             ],
         );
-        let s = controller_scenario(&recorded, &Overrides::default(), "r").expect("valid");
+        let s =
+            controller_scenario(&recorded, &Overrides::default(), "r", "unicycle").expect("valid");
         assert_eq!(s.policy, ScenarioPolicy::Kaux);
         assert_eq!(s.delta, Some(0.012));
         assert_eq!(s.formulas.to_string(), "literal");
+        assert_eq!(s.model.name, "unicycle");
+    }
+
+    #[test]
+    fn another_models_metadata_gives_its_parameters_and_name() {
+        let recorded = run(
+            None,
+            &[
+                ("model", "double_integrator"),
+                ("policy", "mpc"),
+                ("nc", "1"),
+                ("adversary", "default"),
+                ("delta_s", "0.05"),
+                ("model.params.d_max", "0.25"),
+                ("model.params.label", "\"a\""),
+            ],
+        );
+        let s = controller_scenario(&recorded, &Overrides::default(), "r", "double_integrator")
+            .expect("valid without formulas");
+        assert_eq!(s.model.name, "double_integrator");
+        assert_eq!(s.model.params["d_max"], toml::Value::Float(0.25));
+        assert_eq!(s.model.params["label"], toml::Value::String("a".into()));
+        let bad = run(
+            None,
+            &[
+                ("policy", "mpc"),
+                ("nc", "1"),
+                ("adversary", "default"),
+                ("delta_s", "0.05"),
+                ("model.params.d_max", "[unclosed"),
+            ],
+        );
+        let text = controller_scenario(&bad, &Overrides::default(), "r", "m")
+            .expect_err("not a TOML value")
+            .to_string();
+        assert!(text.contains("model.params.d_max = '[unclosed'"), "{text}");
     }
 
     #[test]
     fn bad_configurations_name_the_file_and_the_key() {
-        let none = controller_scenario(&run(None, &[]), &Overrides::default(), "r");
+        let none = controller_scenario(&run(None, &[]), &Overrides::default(), "r", "unicycle");
         let text = none.expect_err("unknown configuration").to_string();
         assert!(
             text.contains("rec.mcap") && text.contains("scenario.toml"),
@@ -179,14 +240,18 @@ mod tests {
             nc: Some(0),
             ..Overrides::default()
         };
-        let text = controller_scenario(&run(Some(""), &[]), &bad_nc, "r")
+        let text = controller_scenario(&run(Some(""), &[]), &bad_nc, "r", "unicycle")
             .expect_err("nc 0")
             .to_string();
         assert!(text.contains("nc"), "{text}");
-        let text =
-            controller_scenario(&run(None, &[("policy", "pid")]), &Overrides::default(), "r")
-                .expect_err("bad policy")
-                .to_string();
+        let text = controller_scenario(
+            &run(None, &[("policy", "pid")]),
+            &Overrides::default(),
+            "r",
+            "unicycle",
+        )
+        .expect_err("bad policy")
+        .to_string();
         assert!(text.contains("policy = 'pid'"), "{text}");
     }
 }

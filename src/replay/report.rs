@@ -18,6 +18,8 @@ pub struct Setup {
     pub controller: &'static str,
     /// Run id of the replay's services.
     pub run_id: String,
+    /// The model the controller runs.
+    pub model: String,
     /// The controller's policy.
     pub policy: String,
     /// `N_c`.
@@ -96,8 +98,8 @@ impl ReplaySummary {
         let _ = writeln!(out, "replay of {}{complete}", setup.file);
         let _ = writeln!(
             out,
-            "controller: {} (policy {}, N_c {}, adversary {}), run id {}",
-            setup.controller, setup.policy, setup.nc, setup.adversary, setup.run_id
+            "controller: {} (model {}, policy {}, N_c {}, adversary {}), run id {}",
+            setup.controller, setup.model, setup.policy, setup.nc, setup.adversary, setup.run_id
         );
         let unanswered = if self.unanswered_published {
             "published, not compared"
