@@ -210,7 +210,8 @@ where
 /// the recording names (or `--model`); `experiments` runs the unicycle's
 /// own (its named states and plots) for the unicycle and the generic tables
 /// from the X0 grid for another model; `conformance` is the unicycle's
-/// only so far, and another model gets a bad-input error naming it.
+/// only (its probes read the unicycle's motion), and another model gets a
+/// bad-input error naming it and saying why.
 pub(crate) fn run_generic<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     role: Role,
@@ -238,7 +239,7 @@ where
         Role::Replay(args) => replay::run_for(system, args),
         Role::Conformance(args) if unicycle => conformance::run(args),
         Role::Conformance(_) => Err(exit::bad_input(format!(
-            "model '{}': this role is not generic over the model yet (the unicycle's only)",
+            "model '{}': conformance checks a plant of the unicycle only: its scripted probes are read from the unicycle's motion (u = 0 holds it still, u = (0.3, 0.3) drives straight along its heading), which another model does not have (docs/plant-contract.md, Conformance); check this model's plant with `run --plant external --mode lockstep` against `sim`",
             system.name()
         ))),
     }

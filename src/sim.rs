@@ -230,9 +230,14 @@ where
     if let Some(formulas) = formulas {
         table.insert("formulas".into(), toml::Value::String(formulas.into()));
     }
-    let params: S::Params = table
-        .try_into()
-        .map_err(|e: toml::de::Error| bad_input(format!("--formulas: {}", e.message())))?;
+    let params: S::Params = table.try_into().map_err(|e: toml::de::Error| {
+        bad_input(format!(
+            "--formulas {}: model '{}': {}",
+            formulas.unwrap_or_default(),
+            system.name(),
+            e.message()
+        ))
+    })?;
     system.design(&params, delta).map_err(|e| {
         if e.key == "delta" {
             bad_input(format!("--delta: {}", e.reason))

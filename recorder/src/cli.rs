@@ -124,8 +124,7 @@ pub fn run_with(
             Ok(Exit::Success.into())
         }
         RecorderCommand::Verify { file } => {
-            let scan = scan::scan_file(&file)?;
-            let verdict = verify::verify(&scan);
+            let (scan, verdict) = verify::verify_file(&file)?;
             print!(
                 "{}",
                 verify::report(&file.display().to_string(), &scan, &verdict)

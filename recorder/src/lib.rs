@@ -25,6 +25,7 @@ pub mod file_thread;
 pub mod foxglove;
 pub mod inspect;
 pub mod layout;
+pub mod message_schema;
 pub mod metadata;
 pub mod model;
 pub mod model_records;

@@ -211,6 +211,22 @@ mod tests {
     }
 
     #[test]
+    fn the_unicycles_table_formulas_are_the_recorded_formulas() {
+        let scenario = Scenario::from_toml_str(
+            "[model]\nname = \"unicycle\"\n[model.params]\nformulas = \"literal\"",
+        )
+        .expect("valid");
+        let entries = run_metadata("r3", &scenario, "defaults", 1.0, None);
+        assert_eq!(entries["formulas"], "literal");
+        assert_eq!(
+            entries["eps1"],
+            shared::unicycle::UnicycleParams::paper(shared::unicycle::Formulas::Literal)
+                .eps1
+                .to_string()
+        );
+    }
+
+    #[test]
     fn a_described_models_metadata_names_it_and_its_parameters() {
         let mut model = crate::model::tests::two_state();
         model.params.insert("mass".into(), "2.5".into());

@@ -25,6 +25,9 @@
 //!   controller (or, for answered samples, of the plant).
 //!
 //! Explained breaks are listed as notes, not problems.
+//!
+//! Every JSON message is also checked against its own channel's schema
+//! ([`crate::message_schema`]; [`verify_bytes`]).
 
 use crate::scan::{ChannelScan, Discontinuity, OrderIssue, RunNote, Scan};
 use crate::topics::Topic;
@@ -52,7 +55,27 @@ impl Verdict {
     }
 }
 
-/// Checks `scan`.
+/// Scans the file in `bytes` once and checks it: [`verify`], and every
+/// JSON message against its own channel's schema.
+pub fn verify_bytes(bytes: &[u8]) -> (Scan, Verdict) {
+    let mut messages = crate::message_schema::MessageSchemaCheck::default();
+    let scan = crate::scan::scan_bytes_visiting(bytes, |_, record| messages.visit(record));
+    let mut verdict = verify(&scan);
+    verdict.problems.extend(messages.problems());
+    (scan, verdict)
+}
+
+/// Reads and checks the file at `path` ([`verify_bytes`]).
+pub fn verify_file(path: &std::path::Path) -> Result<(Scan, Verdict), crate::scan::ScanOpenError> {
+    let bytes = std::fs::read(path).map_err(|reason| crate::scan::ScanOpenError {
+        path: path.to_path_buf(),
+        reason,
+    })?;
+    Ok(verify_bytes(&bytes))
+}
+
+/// Checks `scan` (the file's structure, order and completeness; not the
+/// messages against their schemas, which need the bytes: [`verify_bytes`]).
 pub fn verify(scan: &Scan) -> Verdict {
     let mut problems = Vec::new();
     if let (Some(error), true) = (&scan.error, scan.truncated) {
@@ -332,4 +355,73 @@ pub fn report(path: &str, scan: &Scan, verdict: &Verdict) -> String {
         let _ = writeln!(out, "  explained: {note}");
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::borrow::Cow;
+    use std::collections::BTreeMap;
+
+    /// A complete file with one JSON channel whose schema wants `{k: integer}`,
+    /// and three messages, the second being `second`.
+    fn file(second: &str) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        {
+            let mut writer = mcap::Writer::new(&mut out).expect("writer");
+            let schema = br#"{"type":"object","additionalProperties":false,"required":["k"],"properties":{"k":{"type":"integer"}}}"#;
+            let schema_id = writer
+                .add_schema("K", "jsonschema", schema)
+                .expect("schema");
+            let channel = writer
+                .add_channel(schema_id, "/k", "json", &BTreeMap::new())
+                .expect("channel");
+            for (sequence, data) in [r#"{"k":0}"#, second, r#"{"k":2}"#].iter().enumerate() {
+                let header = mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: sequence as u32,
+                    log_time: sequence as u64 + 1,
+                    publish_time: sequence as u64 + 1,
+                };
+                writer
+                    .write_to_known_channel(&header, Cow::Borrowed(data.as_bytes()).as_ref())
+                    .expect("message");
+            }
+            writer.finish().expect("finish");
+        }
+        out.into_inner()
+    }
+
+    #[test]
+    fn a_message_that_does_not_match_its_channels_schema_fails_verify() {
+        let (_, good) = verify_bytes(&file(r#"{"k":1}"#));
+        assert!(
+            !good.problems.iter().any(|p| p.contains("schema")),
+            "{:?}",
+            good.problems
+        );
+        let (_, bad) = verify_bytes(&file(r#"{"k":"one"}"#));
+        assert!(!bad.passed());
+        let listed: Vec<&String> = bad
+            .problems
+            .iter()
+            .filter(|p| p.contains("does not match its schema"))
+            .collect();
+        assert_eq!(listed.len(), 1, "{:?}", bad.problems);
+        assert!(
+            listed[0].starts_with("/k: message 1 ")
+                && listed[0].contains("k is \"one\", not of type integer"),
+            "{}",
+            listed[0]
+        );
+        let (_, extra) = verify_bytes(&file(r#"{"k":1,"j":2}"#));
+        assert!(
+            extra
+                .problems
+                .iter()
+                .any(|p| p.contains("message 1") && p.contains("'j'")),
+            "{:?}",
+            extra.problems
+        );
+    }
 }

@@ -439,9 +439,22 @@ impl Scenario {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// The model parameters this scenario implies (formulas and δ).
+    /// The formulas in force: `[model.params] formulas` if the table has a
+    /// valid one (it is the unicycle's parameter, and the table wins, as
+    /// the unicycle's design reads it), else the top-level `formulas`.
+    pub fn formulas_in_force(&self) -> Formulas {
+        self.model
+            .params
+            .get("formulas")
+            .and_then(toml::Value::as_str)
+            .and_then(|text| text.parse().ok())
+            .unwrap_or(self.formulas)
+    }
+
+    /// The model parameters this scenario implies (formulas, as
+    /// [`Scenario::formulas_in_force`], and δ).
     pub fn params(&self) -> UnicycleParams {
-        let mut params = UnicycleParams::paper(self.formulas);
+        let mut params = UnicycleParams::paper(self.formulas_in_force());
         if let Some(delta) = self.delta {
             params.delta = delta;
         }
@@ -603,6 +616,22 @@ mod tests {
                 other => panic!("{text}: {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn the_model_tables_formulas_are_the_ones_in_force() {
+        let top = Scenario::from_toml_str("formulas = \"literal\"").unwrap();
+        assert_eq!(top.params().formulas, Formulas::Literal);
+        let table = Scenario::from_toml_str(
+            "[model]\nname = \"unicycle\"\n[model.params]\nformulas = \"literal\"",
+        )
+        .unwrap();
+        assert_eq!(
+            table.formulas,
+            Formulas::Corrected,
+            "the top-level key is unset"
+        );
+        assert_eq!(table.params().formulas, Formulas::Literal);
     }
 
     #[test]

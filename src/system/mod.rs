@@ -98,6 +98,14 @@ pub trait System<const N: usize, const M: usize, const P: usize>: Send + Sync + 
     fn check_x0(&self, design: &Self::Design, x0: &State<N>) -> Result<(), String>;
     /// How runs are drawn.
     fn drawing(&self, design: &Self::Design) -> Drawing;
+    /// The largest `N_c` this model accepts (checked with the scenario,
+    /// `nc` names it). Default: [`resolve::nc_limit`], the solver's limit
+    /// or what fits `Λ` into the controller's diagnostics, whichever is
+    /// smaller; override it only to go lower (values above the default are
+    /// capped to it).
+    fn max_control_steps(&self) -> usize {
+        resolve::nc_limit::<N, M>()
+    }
     /// The disturbance a run uses when the scenario gives none
     /// (`none`, `const:D`, `random:SEED`).
     fn default_disturbance(&self) -> &'static str {

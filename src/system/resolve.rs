@@ -5,7 +5,8 @@
 //! system the run names and is checked here, once per process, with errors
 //! that name the key and the value like the scenario's own: the
 //! `[model.params]` table (unknown keys and bad values, by the system's
-//! parameter type and [`System::design`]), δ against the model's bound,
+//! parameter type and [`System::design`]), `N_c` against the model's limit
+//! ([`System::max_control_steps`]), δ against the model's bound,
 //! x0's length and X0 ([`System::check_x0`]), and the disturbance against
 //! the model's `d_max`. Every role of a run resolves the same scenario file
 //! the same way, so plant, controller and launcher agree on the design.
@@ -51,7 +52,7 @@ pub fn smallest<const P: usize>(bound: &shared::model::Disturbance<P>) -> f64 {
 /// top-level `formulas` key, kept for the unicycle, joins the table as
 /// `formulas` when set to anything but its default and the table has none).
 pub fn params_of<S, const N: usize, const M: usize, const P: usize>(
-    _system: &S,
+    system: &S,
     scenario: &Scenario,
 ) -> Result<S::Params, ParamInvalid>
 where
@@ -65,13 +66,54 @@ where
         );
     }
     let text = toml::Value::Table(table.clone()).to_string();
+    let injected =
+        !scenario.model.params.contains_key("formulas") && table.contains_key("formulas");
     toml::Value::Table(table)
         .try_into::<S::Params>()
-        .map_err(|error| ParamInvalid {
-            key: "model.params".into(),
-            value: format!("{{ {} }}", text.trim().replace('\n', ", ")),
-            reason: error.message().to_string(),
+        .map_err(|error| {
+            // The top-level `formulas` (`--formulas`) is the unicycle's: a
+            // model without that parameter refuses it under its own name.
+            let formulas_refused = injected
+                && toml::Value::Table(scenario.model.params.clone())
+                    .try_into::<S::Params>()
+                    .is_ok();
+            if formulas_refused {
+                return ParamInvalid {
+                    key: "formulas".into(),
+                    value: scenario.formulas.to_string(),
+                    reason: format!(
+                        "model '{}' has no `formulas` parameter (the unicycle's): {}",
+                        system.name(),
+                        error.message()
+                    ),
+                };
+            }
+            ParamInvalid {
+                key: "model.params".into(),
+                value: text.trim().replace('\n', ", "),
+                reason: format!("model '{}': {}", system.name(), error.message()),
+            }
         })
+}
+
+/// The largest `N_c` a model of dimensions `N`, `M` accepts: the solver's
+/// limit ([`shared::model::MAX_CONTROL_STEPS`]), and at most what fits its
+/// `Λ` (`M (N + 1)` numbers per interval) into the controller's diagnostics
+/// ([`shared::contract::LAMBDA_CAPACITY`]). The unicycle and the double
+/// integrator have the solver's limit, 6; a model with `M (N + 1) > 10`
+/// has less (`N = 5`, `M = 2`: 5).
+pub const fn nc_limit<const N: usize, const M: usize>() -> usize {
+    let per_interval = M * (N + 1);
+    let fits = if per_interval == 0 {
+        shared::model::MAX_CONTROL_STEPS
+    } else {
+        shared::contract::LAMBDA_CAPACITY / per_interval
+    };
+    if fits < shared::model::MAX_CONTROL_STEPS {
+        fits
+    } else {
+        shared::model::MAX_CONTROL_STEPS
+    }
 }
 
 /// `x0` of the scenario as the model's state: `N` numbers inside X0, or the
@@ -115,6 +157,18 @@ pub fn resolve_model<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
+    let limit = system.max_control_steps().min(nc_limit::<N, M>());
+    if scenario.nc > limit {
+        return Err(ParamInvalid {
+            key: "nc".into(),
+            value: scenario.nc.to_string(),
+            reason: format!(
+                "model '{}' accepts N_c in 1..={limit} (its Λ has {} numbers per interval)",
+                system.name(),
+                M * (N + 1)
+            ),
+        });
+    }
     let params = params_of(system, scenario)?;
     let design = system.design(&params, scenario.delta)?;
     let x0 = x0_of(system, &design, &scenario.x0)?;
@@ -172,4 +226,29 @@ where
 /// unicycle's own code for the unicycle).
 pub(crate) fn is<S: 'static, T: 'static>() -> bool {
     std::any::TypeId::of::<S>() == std::any::TypeId::of::<T>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_nc_limit_is_the_solvers_unless_lambda_does_not_fit_the_diagnostics() {
+        assert_eq!(
+            nc_limit::<3, 2>(),
+            shared::model::MAX_CONTROL_STEPS,
+            "unicycle"
+        );
+        assert_eq!(
+            nc_limit::<2, 1>(),
+            shared::model::MAX_CONTROL_STEPS,
+            "double integrator"
+        );
+        // 2 × 6 = 12 numbers per interval: 64 / 12 = 5 intervals fit.
+        assert_eq!(nc_limit::<5, 2>(), 5);
+        assert_eq!(nc_limit::<15, 4>(), 1);
+        for nc in 1..=nc_limit::<5, 2>() {
+            assert!(nc * 2 * 6 <= shared::contract::LAMBDA_CAPACITY);
+        }
+    }
 }

@@ -61,3 +61,51 @@ fn every_closed_loop_of_the_quick_experiments_reaches_the_target_and_the_mpc_nev
     assert_eq!(costs, reported);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `conformance` reads its probes from the unicycle's motion: for this
+/// model it is refused, naming the model and where the rules are.
+#[test]
+fn conformance_is_refused_for_this_model_by_name() {
+    let output = Command::new(BIN)
+        .args(["conformance", "--plant", "sim"])
+        .stdin(Stdio::null())
+        .output()
+        .expect("run conformance");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("model 'double_integrator'")
+            && stderr.contains("unicycle only")
+            && stderr.contains("docs/plant-contract.md"),
+        "{stderr}"
+    );
+}
+
+/// `--formulas` is the unicycle's parameter: for this model it is refused
+/// naming the flag and the model, by `run` and `sim` alike.
+#[test]
+fn formulas_is_refused_naming_the_flag_and_the_model() {
+    for args in [
+        &[
+            "run",
+            "--formulas",
+            "literal",
+            "--output-dir",
+            "/nonexistent/never-written",
+        ][..],
+        &["sim", "--formulas", "literal"][..],
+    ] {
+        let output = Command::new(BIN)
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .expect("run");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("--formulas") && stderr.contains("model 'double_integrator'"),
+            "{args:?}: {stderr}"
+        );
+        assert!(!stderr.contains("--config:"), "{args:?}: {stderr}");
+    }
+}
