@@ -103,11 +103,9 @@ where
 /// integrator have the solver's limit, 6; a model with `M (N + 1) > 10`
 /// has less (`N = 5`, `M = 2`: 5).
 pub const fn nc_limit<const N: usize, const M: usize>() -> usize {
-    let per_interval = M * (N + 1);
-    let fits = if per_interval == 0 {
-        shared::model::MAX_CONTROL_STEPS
-    } else {
-        shared::contract::LAMBDA_CAPACITY / per_interval
+    let fits = match shared::contract::LAMBDA_CAPACITY.checked_div(M * (N + 1)) {
+        Some(fits) => fits,
+        None => shared::model::MAX_CONTROL_STEPS,
     };
     if fits < shared::model::MAX_CONTROL_STEPS {
         fits
