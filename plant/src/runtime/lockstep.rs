@@ -10,7 +10,6 @@
 //! later still receives the current sample (history 1) and the start order
 //! does not matter.
 
-use super::realtime::await_answer;
 use super::{Answer, Clock, ContractIo, PlantDriver, Published, RunError, Runtime};
 use crate::watchdog::Held;
 use shared::contract::state_flags;
@@ -21,91 +20,78 @@ use std::time::Duration;
 /// connections and re-notifies.
 pub const RECONNECT_INTERVAL: Duration = Duration::from_millis(100);
 
-/// Runs the lockstep loop until a final sample or a termination signal.
-pub fn run<
+impl<D, I, C, Mo, const N: usize, const M: usize, const P: usize> Runtime<D, I, C, Mo, N, M, P>
+where
     D: PlantDriver<N, M, P>,
     I: ContractIo,
     C: Clock,
     Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-) -> Result<(), RunError> {
-    loop {
-        let k = plant.sequence();
-        // Lossless by construction: never run further ahead of the
-        // recorder than its buffers hold (shared::contract::backpressure).
-        let time_s = k as f64 * plant.delta();
-        if !plant.io().hold_for_recorder(k, time_s) {
-            return Ok(());
-        }
-        match plant.publish_sample()? {
-            Published::Final(_) => {
-                plant.stop_driver()?;
-                await_answer(plant, k, Duration::from_secs(1))?;
+{
+    /// Runs the lockstep loop until a final sample or a termination signal.
+    pub(super) fn run_lockstep(&mut self) -> Result<(), RunError> {
+        loop {
+            let k = self.sequence();
+            // Lossless by construction: never run further ahead of the
+            // recorder than its buffers hold (shared::contract::backpressure).
+            let time_s = k as f64 * self.delta();
+            if !self.io().hold_for_recorder(k, time_s) {
                 return Ok(());
             }
-            // A simulated driver always measures; should one not, the
-            // interval is held at zero rather than waited on forever.
-            Published::Lost => {
-                plant.end_interval(&Control::<M>::zeros(), state_flags::WATCHDOG)?;
-                continue;
+            match self.publish_sample()? {
+                Published::Final(_) => {
+                    self.stop_driver()?;
+                    self.await_answer(k, Duration::from_secs(1))?;
+                    return Ok(());
+                }
+                // A simulated driver always measures; should one not, the
+                // interval is held at zero rather than waited on forever.
+                Published::Lost => {
+                    self.end_interval(&Control::<M>::zeros(), state_flags::WATCHDOG)?;
+                    continue;
+                }
+                Published::Sample => {}
             }
-            Published::Sample => {}
+            let Some(held) = self.wait_for_answer(k)? else {
+                return Ok(());
+            };
+            let (control, flags) = match held {
+                Held::Apply(u) => (u, 0),
+                Held::Stop => (Control::<M>::zeros(), state_flags::STOPPED),
+            };
+            self.end_interval(&control, flags)?;
         }
-        let Some(held) = wait_for_answer(plant, k)? else {
-            return Ok(());
-        };
-        let (control, flags) = match held {
-            Held::Apply(u) => (u, 0),
-            Held::Stop => (Control::<M>::zeros(), state_flags::STOPPED),
-        };
-        plant.end_interval(&control, flags)?;
     }
-}
 
-/// Waits for the command answering sample `k`; `None` on termination.
-fn wait_for_answer<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-    k: u64,
-) -> Result<Option<Held<M>>, RunError> {
-    loop {
-        let mut received_any = false;
-        while let Some(command) = plant.io().receive_command()? {
-            received_any = true;
-            if command.answers_sequence != k {
-                plant.note_stale(&format!(
-                    "command answers sample {} while sample {k} waits: ignored",
-                    command.answers_sequence
-                ));
-                continue;
+    /// Waits for the command answering sample `k`; `None` on termination.
+    fn wait_for_answer(&mut self, k: u64) -> Result<Option<Held<M>>, RunError> {
+        loop {
+            let mut received_any = false;
+            while let Some(command) = self.io().receive_command()? {
+                received_any = true;
+                if command.answers_sequence != k {
+                    self.note_stale(&format!(
+                        "command answers sample {} while sample {k} waits: ignored",
+                        command.answers_sequence
+                    ));
+                    continue;
+                }
+                self.record_latency(command.compute_time_us);
+                return Ok(Some(match self.check(&command) {
+                    Answer::Accepted(held) => held,
+                    Answer::Rejected => Held::Stop,
+                }));
             }
-            plant.record_latency(command.compute_time_us);
-            return Ok(Some(match plant.check(&command) {
-                Answer::Accepted(held) => held,
-                Answer::Rejected => Held::Stop,
-            }));
-        }
-        let _ = plant.io().wait_for_command_coarse(RECONNECT_INTERVAL);
-        if plant.terminated() {
-            return Ok(None);
-        }
-        // A restarted controller gets the current sample at once; a
-        // silent one every RECONNECT_INTERVAL.
-        if plant.check_peers() || !received_any {
-            // A controller may have connected since: deliver the history
-            // (the current sample) and wake it.
-            plant.io().redeliver_state()?;
+            let _ = self.io().wait_for_command_coarse(RECONNECT_INTERVAL);
+            if self.terminated() {
+                return Ok(None);
+            }
+            // A restarted controller gets the current sample at once; a
+            // silent one every RECONNECT_INTERVAL.
+            if self.check_peers() || !received_any {
+                // A controller may have connected since: deliver the history
+                // (the current sample) and wake it.
+                self.io().redeliver_state()?;
+            }
         }
     }
 }

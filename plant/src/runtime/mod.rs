@@ -303,8 +303,8 @@ where
     /// the driver is stopped on every way out.
     pub fn run(mut self, linger: Duration) -> Result<PlantStats, RunError> {
         let result = self.start().and_then(|()| match self.mode {
-            ClockMode::Lockstep => lockstep::run(&mut self),
-            ClockMode::Realtime => realtime::run(&mut self),
+            ClockMode::Lockstep => self.run_lockstep(),
+            ClockMode::Realtime => self.run_realtime(),
         });
         let stopped = self.stop_driver();
         result?;

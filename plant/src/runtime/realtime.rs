@@ -28,90 +28,216 @@ pub const FINE_WAIT: Duration = Duration::from_millis(1);
 /// Overrun events are reported for the first this many, then every 100th.
 const OVERRUN_EVENTS_IN_FULL: u64 = 10;
 
-/// Runs the realtime loop until a final sample or a termination signal.
-pub fn run<
+impl<D, I, C, Mo, const N: usize, const M: usize, const P: usize> Runtime<D, I, C, Mo, N, M, P>
+where
     D: PlantDriver<N, M, P>,
     I: ContractIo,
     C: Clock,
     Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-) -> Result<(), RunError> {
-    if !wait_for_controller(plant) {
-        return Ok(());
-    }
-    let delta = plant.delta();
-    let wall_clock = D::TIMING == DriverTiming::WallClock;
-    let mut watchdog = Watchdog::<M>::new(plant.settings().watchdog_timeout_s, delta);
-    let start = plant.clock().now();
-    plant.mark_start();
-    let instant_of = |k: u64| start + Duration::from_secs_f64(k as f64 * delta);
-    loop {
-        let k = plant.sequence();
-        let lateness = plant.clock().now().saturating_sub(instant_of(k));
-        note_lateness(plant, lateness, delta);
-        if let Published::Final(_) = plant.publish_sample()? {
-            // A robot holds u = 0 from the final sample on, not only after
-            // the stop answer.
-            plant.stop_driver()?;
-            await_answer(plant, k, Duration::from_secs_f64((2.0 * delta).max(0.2)))?;
+{
+    /// Runs the realtime loop until a final sample or a termination signal.
+    pub(super) fn run_realtime(&mut self) -> Result<(), RunError> {
+        if !self.wait_for_controller() {
             return Ok(());
         }
-        // Between publishing and the deadline: at most one node listing
-        // (every 200 ms), while the controller computes.
-        plant.check_peers();
-        // A wall-clock driver is told what to hold at the interval start
-        // (also a keep-alive) and again whenever that changes.
-        let mut interval = IntervalHolds::default();
-        if wall_clock {
-            interval.hold_current(plant, &mut watchdog, k)?;
-        }
-        let deadline = instant_of(k + 1);
-        let mut answered = false;
+        let delta = self.delta();
+        let wall_clock = D::TIMING == DriverTiming::WallClock;
+        let mut watchdog = Watchdog::<M>::new(self.settings().watchdog_timeout_s, delta);
+        let start = self.clock().now();
+        self.mark_start();
+        let instant_of = |k: u64| start + Duration::from_secs_f64(k as f64 * delta);
         loop {
-            let mut newer = false;
-            while let Some(command) = plant.io().receive_command()? {
-                newer |= take_command(plant, &mut watchdog, &command, k, &mut answered);
+            let k = self.sequence();
+            let lateness = self.clock().now().saturating_sub(instant_of(k));
+            self.note_lateness(lateness, delta);
+            if let Published::Final(_) = self.publish_sample()? {
+                // A robot holds u = 0 from the final sample on, not only after
+                // the stop answer.
+                self.stop_driver()?;
+                self.await_answer(k, Duration::from_secs_f64((2.0 * delta).max(0.2)))?;
+                return Ok(());
             }
-            if wall_clock && newer {
-                interval.hold_current(plant, &mut watchdog, k)?;
+            // Between publishing and the deadline: at most one node listing
+            // (every 200 ms), while the controller computes.
+            self.check_peers();
+            // A wall-clock driver is told what to hold at the interval start
+            // (also a keep-alive) and again whenever that changes.
+            let mut interval = IntervalHolds::default();
+            if wall_clock {
+                self.hold_current(&mut interval, &mut watchdog, k)?;
             }
-            let now = plant.clock().now();
-            if now >= deadline {
-                break;
-            }
-            let remaining = deadline - now;
-            if remaining > FINE_WAIT {
-                // Sleep on the command events until shortly before the
-                // deadline (the epoll timeout rounds up to whole ms). The
-                // WaitSet consumes a termination signal: stop on it. Any
-                // other error (a broken event service) leaves the decision
-                // to the termination check below.
-                let waited = plant.io().wait_for_command(remaining - FINE_WAIT);
-                if matches!(waited, Err(PortIoError::Terminated { .. })) {
+            let deadline = instant_of(k + 1);
+            let mut answered = false;
+            loop {
+                let mut newer = false;
+                while let Some(command) = self.io().receive_command()? {
+                    newer |= self.take_command(&mut watchdog, &command, k, &mut answered);
+                }
+                if wall_clock && newer {
+                    self.hold_current(&mut interval, &mut watchdog, k)?;
+                }
+                let now = self.clock().now();
+                if now >= deadline {
+                    break;
+                }
+                let remaining = deadline - now;
+                if remaining > FINE_WAIT {
+                    // Sleep on the command events until shortly before the
+                    // deadline (the epoll timeout rounds up to whole ms). The
+                    // WaitSet consumes a termination signal: stop on it. Any
+                    // other error (a broken event service) leaves the decision
+                    // to the termination check below.
+                    let waited = self.io().wait_for_command(remaining - FINE_WAIT);
+                    if matches!(waited, Err(PortIoError::Terminated { .. })) {
+                        return Ok(());
+                    }
+                } else if !self.io().sleep(remaining) {
+                    // The last stretch is a precise (signal-aware) nanosleep.
                     return Ok(());
                 }
-            } else if !plant.io().sleep(remaining) {
-                // The last stretch is a precise (signal-aware) nanosleep.
-                return Ok(());
+                if self.terminated() {
+                    return Ok(());
+                }
             }
-            if plant.terminated() {
-                return Ok(());
+            if wall_clock {
+                self.stats_mut().watchdog_trips = watchdog.trips();
+                self.end_interval(&interval.last, interval.flags)?;
+            } else {
+                // A simulator integrates the interval now, with what the
+                // watchdog says was held over it.
+                let (hold, transition) = watchdog.hold_for(k);
+                self.report_transition(transition);
+                self.stats_mut().watchdog_trips = watchdog.trips();
+                self.end_interval(&hold.control(), flags_of(&hold))?;
             }
         }
-        if wall_clock {
-            plant.stats_mut().watchdog_trips = watchdog.trips();
-            plant.end_interval(&interval.last, interval.flags)?;
-        } else {
-            // A simulator integrates the interval now, with what the
-            // watchdog says was held over it.
-            let (hold, transition) = watchdog.hold_for(k);
-            report_transition(plant, transition);
-            plant.stats_mut().watchdog_trips = watchdog.trips();
-            plant.end_interval(&hold.control(), flags_of(&hold))?;
+    }
+
+    /// Asks the watchdog what to hold over interval `k` now and hands it to
+    /// the driver (always at the interval start, later only if it changed).
+    fn hold_current(
+        &mut self,
+        interval: &mut IntervalHolds<M>,
+        watchdog: &mut Watchdog<M>,
+        k: u64,
+    ) -> Result<(), RunError> {
+        let (hold, transition) = watchdog.hold_for(k);
+        self.report_transition(transition);
+        interval.flags |= flags_of(&hold);
+        let control = hold.control();
+        if !interval.any || control != interval.last {
+            self.hold_now(&control)?;
+            interval.last = control;
+            interval.any = true;
+        }
+        Ok(())
+    }
+
+    /// Waits (sleeping, not spinning) until a controller has opened the
+    /// command service. Returns `false` on a termination signal.
+    fn wait_for_controller(&mut self) -> bool {
+        if self.io().controller_connected() {
+            return true;
+        }
+        self.event(
+            EventLevel::Info,
+            EventCode::WaitingForController,
+            "waiting for a controller before starting the clock",
+        );
+        while !self.io().controller_connected() {
+            if !self.io().sleep(Duration::from_millis(20)) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Keeps the largest lateness; counts and reports an overrun.
+    fn note_lateness(&mut self, lateness: Duration, delta: f64) {
+        let lateness_s = lateness.as_secs_f64();
+        let stats = self.stats_mut();
+        stats.max_lateness_us = stats.max_lateness_us.max(lateness_s * 1e6);
+        if lateness_s > OVERRUN_TOLERANCE * delta {
+            stats.overruns += 1;
+            let overruns = stats.overruns;
+            if overruns <= OVERRUN_EVENTS_IN_FULL || overruns.is_multiple_of(100) {
+                self.event(
+                    EventLevel::Warn,
+                    EventCode::DeadlineOverrun,
+                    &format!(
+                        "sample published {:.0} µs after its instant (overrun {overruns})",
+                        lateness_s * 1e6
+                    ),
+                );
+            }
+        }
+    }
+
+    /// Feeds one received command to the watchdog; measures the latency of
+    /// the first command answering the current sample `k`. Returns `true`
+    /// if the command is now the newest one the watchdog holds.
+    fn take_command(
+        &mut self,
+        watchdog: &mut Watchdog<M>,
+        command: &Command,
+        k: u64,
+        answered: &mut bool,
+    ) -> bool {
+        let j = command.answers_sequence;
+        if j > k {
+            // Answers a sample this plant never published (another plant
+            // instance): ignore.
+            self.note_stale(&format!(
+                "command answers sample {j}, newer than the current sample {k}: ignored"
+            ));
+            return false;
+        }
+        if j == k && !*answered {
+            *answered = true;
+            self.record_latency(command.compute_time_us);
+        } else if j < k {
+            self.stats_mut().stale_commands += 1;
+        }
+        let held = match self.check(command) {
+            Answer::Accepted(held) => held,
+            Answer::Rejected => Held::Stop,
+        };
+        watchdog.record(j, held)
+    }
+
+    /// Reports the watchdog tripping or clearing.
+    fn report_transition(&mut self, transition: Transition) {
+        match transition {
+            Transition::Tripped => self.event(
+                EventLevel::Warn,
+                EventCode::WatchdogTripped,
+                "no fresh command within the watchdog timeout: holding u = 0",
+            ),
+            Transition::Cleared => self.event(
+                EventLevel::Info,
+                EventCode::WatchdogCleared,
+                "fresh commands are back: resuming",
+            ),
+            Transition::None => {}
+        }
+    }
+
+    /// After the final sample: waits up to `timeout` for the controller's
+    /// answer (a stop command), so the plant's last command is a stop.
+    pub(super) fn await_answer(&mut self, k: u64, timeout: Duration) -> Result<bool, RunError> {
+        let deadline = self.clock().now() + timeout;
+        loop {
+            while let Some(command) = self.io().receive_command()? {
+                if command.answers_sequence == k {
+                    let _ = self.check(&command);
+                    return Ok(true);
+                }
+            }
+            let now = self.clock().now();
+            if now >= deadline || self.terminated() {
+                return Ok(false);
+            }
+            let _ = self.io().wait_for_command_coarse(deadline - now);
         }
     }
 }
@@ -144,193 +270,5 @@ impl<const M: usize> Default for IntervalHolds<M> {
             last: Control::<M>::zeros(),
             any: false,
         }
-    }
-}
-
-impl<const M: usize> IntervalHolds<M> {
-    /// Asks the watchdog what to hold over interval `k` now and hands it to
-    /// the driver (always at the interval start, later only if it changed).
-    fn hold_current<
-        D: PlantDriver<N, M, P>,
-        I: ContractIo,
-        C: Clock,
-        Mo: BangBangDesign<N, M, P>,
-        const N: usize,
-        const P: usize,
-    >(
-        &mut self,
-        plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-        watchdog: &mut Watchdog<M>,
-        k: u64,
-    ) -> Result<(), RunError> {
-        let (hold, transition) = watchdog.hold_for(k);
-        report_transition(plant, transition);
-        self.flags |= flags_of(&hold);
-        let control = hold.control();
-        if !self.any || control != self.last {
-            plant.hold_now(&control)?;
-            self.last = control;
-            self.any = true;
-        }
-        Ok(())
-    }
-}
-
-/// Waits (sleeping, not spinning) until a controller has opened the command
-/// service. Returns `false` on a termination signal.
-fn wait_for_controller<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-) -> bool {
-    if plant.io().controller_connected() {
-        return true;
-    }
-    plant.event(
-        EventLevel::Info,
-        EventCode::WaitingForController,
-        "waiting for a controller before starting the clock",
-    );
-    while !plant.io().controller_connected() {
-        if !plant.io().sleep(Duration::from_millis(20)) {
-            return false;
-        }
-    }
-    true
-}
-
-fn note_lateness<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-    lateness: Duration,
-    delta: f64,
-) {
-    let lateness_s = lateness.as_secs_f64();
-    let stats = plant.stats_mut();
-    stats.max_lateness_us = stats.max_lateness_us.max(lateness_s * 1e6);
-    if lateness_s > OVERRUN_TOLERANCE * delta {
-        stats.overruns += 1;
-        let overruns = stats.overruns;
-        if overruns <= OVERRUN_EVENTS_IN_FULL || overruns.is_multiple_of(100) {
-            plant.event(
-                EventLevel::Warn,
-                EventCode::DeadlineOverrun,
-                &format!(
-                    "sample published {:.0} µs after its instant (overrun {overruns})",
-                    lateness_s * 1e6
-                ),
-            );
-        }
-    }
-}
-
-/// Feeds one received command to the watchdog; measures the latency of the
-/// first command answering the current sample `k`. Returns `true` if the
-/// command is now the newest one the watchdog holds.
-fn take_command<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-    watchdog: &mut Watchdog<M>,
-    command: &Command,
-    k: u64,
-    answered: &mut bool,
-) -> bool {
-    let j = command.answers_sequence;
-    if j > k {
-        // Answers a sample this plant never published (another plant
-        // instance): ignore.
-        plant.note_stale(&format!(
-            "command answers sample {j}, newer than the current sample {k}: ignored"
-        ));
-        return false;
-    }
-    if j == k && !*answered {
-        *answered = true;
-        plant.record_latency(command.compute_time_us);
-    } else if j < k {
-        plant.stats_mut().stale_commands += 1;
-    }
-    let held = match plant.check(command) {
-        Answer::Accepted(held) => held,
-        Answer::Rejected => Held::Stop,
-    };
-    watchdog.record(j, held)
-}
-
-fn report_transition<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-    transition: Transition,
-) {
-    match transition {
-        Transition::Tripped => plant.event(
-            EventLevel::Warn,
-            EventCode::WatchdogTripped,
-            "no fresh command within the watchdog timeout: holding u = 0",
-        ),
-        Transition::Cleared => plant.event(
-            EventLevel::Info,
-            EventCode::WatchdogCleared,
-            "fresh commands are back: resuming",
-        ),
-        Transition::None => {}
-    }
-}
-
-/// After the final sample: waits up to `timeout` for the controller's
-/// answer (a stop command), so the plant's last command is a stop.
-pub(super) fn await_answer<
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-    const N: usize,
-    const M: usize,
-    const P: usize,
->(
-    plant: &mut Runtime<D, I, C, Mo, N, M, P>,
-    k: u64,
-    timeout: Duration,
-) -> Result<bool, RunError> {
-    let deadline = plant.clock().now() + timeout;
-    loop {
-        while let Some(command) = plant.io().receive_command()? {
-            if command.answers_sequence == k {
-                let _ = plant.check(&command);
-                return Ok(true);
-            }
-        }
-        let now = plant.clock().now();
-        if now >= deadline || plant.terminated() {
-            return Ok(false);
-        }
-        let _ = plant.io().wait_for_command_coarse(deadline - now);
     }
 }
