@@ -120,6 +120,35 @@ pub struct PlantStats {
     pub ipc_latency_histogram_us: Vec<[f64; 2]>,
 }
 
+impl PlantStats {
+    /// The report of a run that has published nothing yet, of a model with
+    /// `state_dim` state components: interrupted (until the run ends
+    /// otherwise), every count zero, the final state NaN, no latencies.
+    /// `x_final` is allocated here, once: the run copies each sample into it.
+    pub fn empty(state_dim: usize) -> Self {
+        Self {
+            outcome: Outcome::Interrupted,
+            samples: 0,
+            t_final_s: 0.0,
+            x_final: vec![f64::NAN; state_dim],
+            cost: 0.0,
+            overruns: 0,
+            max_lateness_us: 0.0,
+            watchdog_trips: 0,
+            rejected_commands: 0,
+            stale_commands: 0,
+            stop_commands: 0,
+            measurements_lost: 0,
+            round_trip_us: None,
+            ipc_latency_us: None,
+            compute_us: None,
+            wall_s: 0.0,
+            cpu_s: 0.0,
+            ipc_latency_histogram_us: Vec::new(),
+        }
+    }
+}
+
 fn is_zero(value: &u64) -> bool {
     *value == 0
 }
@@ -278,35 +307,12 @@ mod tests {
         assert!(Percentiles::of(&mut []).is_none());
     }
 
-    fn empty_stats() -> PlantStats {
-        PlantStats {
-            outcome: Outcome::TimeLimit,
-            samples: 0,
-            t_final_s: 0.0,
-            x_final: vec![0.0; 3],
-            cost: 0.0,
-            overruns: 0,
-            max_lateness_us: 0.0,
-            watchdog_trips: 0,
-            rejected_commands: 0,
-            stale_commands: 0,
-            stop_commands: 0,
-            measurements_lost: 0,
-            round_trip_us: None,
-            ipc_latency_us: None,
-            compute_us: None,
-            wall_s: 0.0,
-            cpu_s: 0.0,
-            ipc_latency_histogram_us: Vec::new(),
-        }
-    }
-
     #[test]
     fn latency_log_subtracts_compute_time() {
         let mut log = LatencyLog::new();
         log.push(100.0, 30.0);
         log.push(50.0, 60.0);
-        let mut stats = empty_stats();
+        let mut stats = PlantStats::empty(3);
         log.summarize_into(&mut stats, true);
         let ipc = stats.ipc_latency_us.unwrap();
         assert_eq!((ipc.count, ipc.max), (2, 70.0));
@@ -332,7 +338,7 @@ mod tests {
         for &v in &values {
             log.push(v, 0.0);
         }
-        let mut stats = empty_stats();
+        let mut stats = PlantStats::empty(3);
         log.summarize_into(&mut stats, false);
         let summary = stats.ipc_latency_us.unwrap();
         let mut sorted = values.clone();

@@ -151,7 +151,10 @@ pub enum Published {
 }
 
 /// The runtime of one plant run: a driver, the contract I/O, a clock, and
-/// the model's design (Θ, X, U, δ) the run's rules are checked with.
+/// the model's design (Θ, X, U, δ) the run's rules are checked with. The
+/// bounds (`D: PlantDriver<N, M, P>`, `I: ContractIo`, `C: Clock`,
+/// `Mo: BangBangDesign<N, M, P>`) are on its impl blocks, one here and one
+/// per mode ([`lockstep`], [`realtime`]).
 pub struct Runtime<
     D,
     I,
@@ -160,12 +163,7 @@ pub struct Runtime<
     const N: usize = 3,
     const M: usize = 2,
     const P: usize = 1,
-> where
-    D: PlantDriver<N, M, P>,
-    I: ContractIo,
-    C: Clock,
-    Mo: BangBangDesign<N, M, P>,
-{
+> {
     driver: D,
     io: I,
     clock: C,
@@ -214,26 +212,7 @@ where
             model,
             settings,
             mode,
-            stats: PlantStats {
-                outcome: Outcome::Interrupted,
-                samples: 0,
-                t_final_s: 0.0,
-                x_final: vec![f64::NAN; N],
-                cost: 0.0,
-                overruns: 0,
-                max_lateness_us: 0.0,
-                watchdog_trips: 0,
-                rejected_commands: 0,
-                stale_commands: 0,
-                stop_commands: 0,
-                measurements_lost: 0,
-                round_trip_us: None,
-                ipc_latency_us: None,
-                compute_us: None,
-                wall_s: 0.0,
-                cpu_s: 0.0,
-                ipc_latency_histogram_us: Vec::new(),
-            },
+            stats: PlantStats::empty(N),
             latencies: LatencyLog::new(),
             clock,
             started: now,
