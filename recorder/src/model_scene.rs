@@ -17,17 +17,10 @@ use crate::foxglove::{
     ArrowPrimitive, Color, FrameTransform, LinePrimitive, LineType, Pose, Quaternion, SceneEntity,
     SceneUpdate, SpherePrimitive, TextPrimitive, Time, Vector3,
 };
-use crate::scene::{write_json, CIRCLE_VERTICES};
+use crate::scene::{prediction_update, write_json, CIRCLE_VERTICES, RED};
 use crate::topics::{STATE_FRAME, WORLD_FRAME};
 use shared::contract::Diagnostics;
 use shared::describe::{Drawing, FrameFromState, Rgba, Shape};
-
-const RED: Color = Color {
-    r: 0.9,
-    g: 0.1,
-    b: 0.1,
-    a: 1.0,
-};
 
 fn color(rgba: Rgba) -> Color {
     Color {
@@ -271,27 +264,7 @@ impl ModelScene {
                 .take(capacity)
                 .map(|state| Vector3::planar(at(state, frame.x), at(state, frame.y))),
         );
-        let lines = [LinePrimitive {
-            line_type: LineType::Strip,
-            pose: Pose::IDENTITY,
-            thickness: 2.0,
-            scale_invariant: true,
-            points: &self.prediction,
-            color: RED,
-            colors: &[],
-            indices: &[],
-        }];
-        let entities = [SceneEntity {
-            lines: &lines,
-            ..SceneEntity::empty(time, WORLD_FRAME, "worst_case_prediction")
-        }];
-        write_json(
-            &SceneUpdate {
-                deletions: &[],
-                entities: &entities,
-            },
-            out,
-        )
+        prediction_update(&self.prediction, time, out)
     }
 }
 

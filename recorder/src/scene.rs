@@ -49,7 +49,8 @@ const ORANGE: Color = Color {
     b: 0.1,
     a: 0.9,
 };
-const RED: Color = Color {
+/// The colour of the predicted trajectory and of a model's marker.
+pub(crate) const RED: Color = Color {
     r: 0.9,
     g: 0.1,
     b: 0.1,
@@ -248,28 +249,41 @@ impl SceneBuilder {
                 .take(capacity)
                 .map(|(x, y)| Vector3::planar(x, y)),
         );
-        let lines = [LinePrimitive {
-            line_type: LineType::Strip,
-            pose: Pose::IDENTITY,
-            thickness: 2.0,
-            scale_invariant: true,
-            points: &self.prediction,
-            color: RED,
-            colors: &[],
-            indices: &[],
-        }];
-        let entities = [SceneEntity {
-            lines: &lines,
-            ..SceneEntity::empty(time, WORLD_FRAME, "worst_case_prediction")
-        }];
-        write_json(
-            &SceneUpdate {
-                deletions: &[],
-                entities: &entities,
-            },
-            out,
-        )
+        prediction_update(&self.prediction, time, out)
     }
+}
+
+/// Serialises the predicted worst-case trajectory through `points` (world
+/// frame) as the red line of `/scene/prediction` into `out`: the one
+/// message the unicycle's [`SceneBuilder`] and a described model's
+/// [`crate::model_scene::ModelScene`] both write, so the two pictures
+/// draw it alike.
+pub fn prediction_update(
+    points: &[Vector3],
+    time: Time,
+    out: &mut Vec<u8>,
+) -> serde_json::Result<()> {
+    let lines = [LinePrimitive {
+        line_type: LineType::Strip,
+        pose: Pose::IDENTITY,
+        thickness: 2.0,
+        scale_invariant: true,
+        points,
+        color: RED,
+        colors: &[],
+        indices: &[],
+    }];
+    let entities = [SceneEntity {
+        lines: &lines,
+        ..SceneEntity::empty(time, WORLD_FRAME, "worst_case_prediction")
+    }];
+    write_json(
+        &SceneUpdate {
+            deletions: &[],
+            entities: &entities,
+        },
+        out,
+    )
 }
 
 /// Serialises `value` into `out`, replacing its contents.
