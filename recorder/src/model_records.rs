@@ -10,14 +10,13 @@
 
 use crate::model::RecordingModel;
 use crate::records::{
-    check_dim, check_finite, diagnostics_fields, finite, number_status, write, DecodeError,
-    NonFinite, Numbers,
+    check_command, check_dim, check_finite, check_ground_truth, diagnostics_fields, finite,
+    number_status, write, CheckedCommand, CheckedTruth, DecodeError, NonFinite, Numbers,
 };
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;
 use shared::contract::{
-    command_status, state_flags, Command, Diagnostics, GroundTruth, StateSample, CONTROL_CAPACITY,
-    DISTURBANCE_CAPACITY, STATE_CAPACITY,
+    state_flags, Command, Diagnostics, GroundTruth, StateSample, STATE_CAPACITY,
 };
 
 /// A component field that may be non-finite or absent: its name and the
@@ -160,9 +159,12 @@ impl ModelRecords {
         answered_time_s: Option<f64>,
         out: &mut Vec<u8>,
     ) -> Result<(), DecodeError> {
-        check_dim("control_dim", command.control_dim, CONTROL_CAPACITY)?;
-        let control = command.control();
-        let compute_time_ms = check_finite("compute_time_us", command.compute_time_us)? / 1e3;
+        let CheckedCommand {
+            control,
+            compute_time_ms,
+            status,
+            reason,
+        } = check_command(command)?;
         write_map(out, |map| {
             map.serialize_entry("command_sequence", &command.command_sequence)?;
             map.serialize_entry("answers_sequence", &command.answers_sequence)?;
@@ -172,23 +174,8 @@ impl ModelRecords {
             }
             map.serialize_entry("control", &Numbers(control))?;
             map.serialize_entry("control_nonfinite", &NonFinite(control))?;
-            map.serialize_entry(
-                "status",
-                match command.status {
-                    command_status::APPLY => "apply",
-                    command_status::STOP => "stop",
-                    _ => "unknown",
-                },
-            )?;
-            map.serialize_entry(
-                "reason",
-                match command.reason {
-                    0 => "",
-                    code => {
-                        shared::contract::EventCode::from_u32(code).map_or("unknown", |c| c.name())
-                    }
-                },
-            )?;
+            map.serialize_entry("status", status)?;
+            map.serialize_entry("reason", reason)?;
             map.serialize_entry("compute_time_ms", &compute_time_ms)
         });
         Ok(())
@@ -200,16 +187,12 @@ impl ModelRecords {
         truth: &GroundTruth,
         out: &mut Vec<u8>,
     ) -> Result<(), DecodeError> {
-        check_dim(
-            "disturbance_dim",
-            truth.disturbance_dim,
-            DISTURBANCE_CAPACITY,
-        )?;
-        check_dim("control_dim", truth.control_dim, CONTROL_CAPACITY)?;
-        let control = truth.control_applied();
-        let disturbance = truth.disturbance();
-        let t = check_finite("time_s", truth.time_s)?;
-        let running_cost = check_finite("running_cost", truth.running_cost)?;
+        let CheckedTruth {
+            t,
+            disturbance,
+            control,
+            running_cost,
+        } = check_ground_truth(truth)?;
         write_map(out, |map| {
             map.serialize_entry("sequence", &truth.sequence)?;
             map.serialize_entry("t", &t)?;
@@ -236,18 +219,10 @@ impl ModelRecords {
         value_at_start: Option<f64>,
         out: &mut Vec<u8>,
     ) -> Result<(), DecodeError> {
-        check_dim(
-            "prediction_len",
-            diagnostics.prediction_len,
-            shared::contract::PREDICTION_CAPACITY,
-        )?;
-        check_dim("state_dim", diagnostics.state_dim, STATE_CAPACITY)?;
-        if diagnostics.prediction_len > 0 {
-            self.expect_dim("state_dim", diagnostics.state_dim)?;
-        }
         let json = diagnostics_fields(
             diagnostics,
             value_at_start,
+            |state_dim| self.expect_dim("state_dim", state_dim),
             NamedPrediction(diagnostics, &self.state),
             NamedPredictionNonFinite(diagnostics, &self.state),
         )?;

@@ -250,9 +250,12 @@ pub fn command_json(
     answered_time_s: Option<f64>,
     out: &mut Vec<u8>,
 ) -> Result<(), DecodeError> {
-    check_dim("control_dim", command.control_dim, CONTROL_CAPACITY)?;
-    let control = command.control();
-    let compute_time_ms = check_finite("compute_time_us", command.compute_time_us)? / 1e3;
+    let CheckedCommand {
+        control,
+        compute_time_ms,
+        status,
+        reason,
+    } = check_command(command)?;
     let (u1, u2) = (control.first().copied(), control.get(1).copied());
     let json = CommandJson {
         command_sequence: command.command_sequence,
@@ -265,6 +268,36 @@ pub fn command_json(
         u2_status: number_status(u2),
         control: Numbers(control),
         control_nonfinite: NonFinite(control),
+        status,
+        reason,
+        compute_time_ms,
+    };
+    write(&json, out);
+    Ok(())
+}
+
+/// A command's fields as every recording writes them, checked.
+pub(crate) struct CheckedCommand<'a> {
+    /// The control (at most [`CONTROL_CAPACITY`] components).
+    pub control: &'a [f64],
+    /// The controller's compute time, ms (finite).
+    pub compute_time_ms: f64,
+    /// `apply`, `stop` or `unknown`.
+    pub status: &'static str,
+    /// The name of the stop reason's event code ("" for none).
+    pub reason: &'static str,
+}
+
+/// Checks a command's dimension and compute time, and names its status and
+/// reason: the checks of the unicycle's and of a described model's
+/// `/controller/command` alike.
+pub(crate) fn check_command(command: &Command) -> Result<CheckedCommand<'_>, DecodeError> {
+    check_dim("control_dim", command.control_dim, CONTROL_CAPACITY)?;
+    let control = command.control();
+    let compute_time_ms = check_finite("compute_time_us", command.compute_time_us)? / 1e3;
+    Ok(CheckedCommand {
+        control,
+        compute_time_ms,
         status: match command.status {
             command_status::APPLY => "apply",
             command_status::STOP => "stop",
@@ -274,10 +307,7 @@ pub fn command_json(
             0 => "",
             code => shared::contract::EventCode::from_u32(code).map_or("unknown", |c| c.name()),
         },
-        compute_time_ms,
-    };
-    write(&json, out);
-    Ok(())
+    })
 }
 
 /// One predicted state.
@@ -378,18 +408,16 @@ pub fn diagnostics_json(
     value_at_start: Option<f64>,
     out: &mut Vec<u8>,
 ) -> Result<(), DecodeError> {
-    check_dim(
-        "prediction_len",
-        diagnostics.prediction_len,
-        PREDICTION_CAPACITY,
-    )?;
-    let state_dim = check_dim("state_dim", diagnostics.state_dim, STATE_CAPACITY)?;
-    if diagnostics.prediction_len > 0 && state_dim != UNICYCLE_STATE_DIM as usize {
-        return Err(DecodeError::NotUnicycle(diagnostics.state_dim));
-    }
     let json = diagnostics_fields(
         diagnostics,
         value_at_start,
+        |state_dim| {
+            if state_dim == UNICYCLE_STATE_DIM {
+                Ok(())
+            } else {
+                Err(DecodeError::NotUnicycle(state_dim))
+            }
+        },
         PredictionJson(diagnostics),
         PredictionNonFinite(diagnostics),
     )?;
@@ -398,11 +426,13 @@ pub fn diagnostics_json(
 }
 
 /// The checked fields of a diagnostics sample, with `prediction` and
-/// `prediction_nonfinite` as given (the caller checked the state
-/// dimension against its model).
+/// `prediction_nonfinite` as given. `model_state_dim` checks the state
+/// dimension against the recording's model when there is a prediction
+/// (after the dimension checks, before the control and λ checks).
 pub(crate) fn diagnostics_fields<'a, P: Serialize, Q: Serialize>(
     diagnostics: &'a Diagnostics,
     value_at_start: Option<f64>,
+    model_state_dim: impl FnOnce(u32) -> Result<(), DecodeError>,
     prediction: P,
     prediction_nonfinite: Q,
 ) -> Result<DiagnosticsJson<'a, P, Q>, DecodeError> {
@@ -412,6 +442,9 @@ pub(crate) fn diagnostics_fields<'a, P: Serialize, Q: Serialize>(
         PREDICTION_CAPACITY,
     )?;
     check_dim("state_dim", diagnostics.state_dim, STATE_CAPACITY)?;
+    if diagnostics.prediction_len > 0 {
+        model_state_dim(diagnostics.state_dim)?;
+    }
     let rows = check_dim("control_dim", diagnostics.control_dim, CONTROL_CAPACITY)?;
     let row_len = check_dim(
         "lambda_row_len",
@@ -481,19 +514,17 @@ struct GroundTruthJson<'a> {
 
 /// Serialises a ground-truth record into `out`.
 pub fn ground_truth_json(truth: &GroundTruth, out: &mut Vec<u8>) -> Result<(), DecodeError> {
-    check_dim(
-        "disturbance_dim",
-        truth.disturbance_dim,
-        DISTURBANCE_CAPACITY,
-    )?;
-    check_dim("control_dim", truth.control_dim, CONTROL_CAPACITY)?;
-    let control = truth.control_applied();
-    let disturbance = truth.disturbance();
+    let CheckedTruth {
+        t,
+        disturbance,
+        control,
+        running_cost,
+    } = check_ground_truth(truth)?;
     let d = disturbance.first().copied();
     let (u1, u2) = (control.first().copied(), control.get(1).copied());
     let json = GroundTruthJson {
         sequence: truth.sequence,
-        t: check_finite("time_s", truth.time_s)?,
+        t,
         d: finite(d),
         d_status: number_status(d),
         disturbance: Numbers(disturbance),
@@ -504,10 +535,40 @@ pub fn ground_truth_json(truth: &GroundTruth, out: &mut Vec<u8>) -> Result<(), D
         u2_applied_status: number_status(u2),
         control_applied: Numbers(control),
         control_applied_nonfinite: NonFinite(control),
-        running_cost: check_finite("running_cost", truth.running_cost)?,
+        running_cost,
     };
     write(&json, out);
     Ok(())
+}
+
+/// A ground-truth record's fields as every recording writes them, checked.
+pub(crate) struct CheckedTruth<'a> {
+    /// `t_k`, seconds (finite).
+    pub t: f64,
+    /// The disturbance (at most [`DISTURBANCE_CAPACITY`] components).
+    pub disturbance: &'a [f64],
+    /// The control applied (at most [`CONTROL_CAPACITY`] components).
+    pub control: &'a [f64],
+    /// The running cost of the interval (finite).
+    pub running_cost: f64,
+}
+
+/// Checks a ground-truth record's dimensions, time and running cost: the
+/// checks of the unicycle's and of a described model's
+/// `/plant/ground_truth` alike.
+pub(crate) fn check_ground_truth(truth: &GroundTruth) -> Result<CheckedTruth<'_>, DecodeError> {
+    check_dim(
+        "disturbance_dim",
+        truth.disturbance_dim,
+        DISTURBANCE_CAPACITY,
+    )?;
+    check_dim("control_dim", truth.control_dim, CONTROL_CAPACITY)?;
+    Ok(CheckedTruth {
+        control: truth.control_applied(),
+        disturbance: truth.disturbance(),
+        t: check_finite("time_s", truth.time_s)?,
+        running_cost: check_finite("running_cost", truth.running_cost)?,
+    })
 }
 
 /// The name of an [`EventSource`] value.
