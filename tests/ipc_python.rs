@@ -6,6 +6,7 @@
 
 mod ipc_support;
 
+use ipc_support::load::CpuHogs;
 use ipc_support::*;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
@@ -218,20 +219,7 @@ fn python_package_unit_tests_pass() {
 /// Python `mcap` reader.
 #[test]
 fn the_python_lockstep_plant_waits_for_the_recorder_and_loses_no_sample() {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
-    let stop = Arc::new(AtomicBool::new(false));
-    let hogs: Vec<_> = (0..2)
-        .map(|_| {
-            let stop = Arc::clone(&stop);
-            std::thread::spawn(move || {
-                let mut x = 0u64;
-                while !stop.load(Ordering::Relaxed) {
-                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-                }
-            })
-        })
-        .collect();
+    let hogs = CpuHogs::start(2);
     let id = run_id("python-lossless");
     let dir = temp_dir(&id);
     // 6000 samples at the default δ.
@@ -309,10 +297,7 @@ fn the_python_lockstep_plant_waits_for_the_recorder_and_loses_no_sample() {
     assert_eq!(wait_exit(&mut recorder, Duration::from_secs(30)), 0);
     terminate(&controller);
     let _ = wait_exit(&mut controller, Duration::from_secs(10));
-    stop.store(true, Ordering::Relaxed);
-    for hog in hogs {
-        hog.join().unwrap();
-    }
+    hogs.stop();
     let samples: u64 = stdout
         .lines()
         .find_map(|l| l.strip_prefix("samples "))

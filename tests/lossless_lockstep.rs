@@ -10,14 +10,13 @@
 
 mod ipc_support;
 
+use ipc_support::load::CpuHogs;
 use ipc_support::{run_id, scenario_file, spawn, temp_dir, wait_exit, BIN};
 use mcap::read::Options;
 use mcap::MessageStream;
 use shared::contract::ports::{create_node, Receiver};
 use shared::contract::{ServiceNames, StateSample, STATE_QOS};
 use std::process::{Command as Process, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
 
 fn topic_counts(path: &std::path::Path) -> std::collections::HashMap<String, u64> {
@@ -37,18 +36,7 @@ fn fast_lockstep_under_cpu_hogs_with_a_third_subscriber_loses_no_sample() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
-    let stop = Arc::new(AtomicBool::new(false));
-    let hogs: Vec<_> = (0..2)
-        .map(|_| {
-            let stop = Arc::clone(&stop);
-            std::thread::spawn(move || {
-                let mut x = 0u64;
-                while !stop.load(Ordering::Relaxed) {
-                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-                }
-            })
-        })
-        .collect();
+    let hogs = CpuHogs::start(2);
     for run in 0..runs {
         let id = run_id(&format!("lossless-{run}"));
         let dir = temp_dir(&id);
@@ -112,8 +100,5 @@ fn fast_lockstep_under_cpu_hogs_with_a_third_subscriber_loses_no_sample() {
         );
         let _ = std::fs::remove_dir_all(&dir);
     }
-    stop.store(true, Ordering::Relaxed);
-    for hog in hogs {
-        hog.join().unwrap();
-    }
+    hogs.stop();
 }

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod fuzz;
+pub mod load;
 pub mod lockstep;
 
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
