@@ -8,6 +8,10 @@
 //! still flushes on time when nothing arrives. On every wake-up it drains
 //! the listeners (so the WaitSet sleeps again) and then every subscriber, in
 //! the fixed order state → command → diagnostics → ground truth → events.
+//! Each subscription is the contract's [`Receiver`] (subscriber plus
+//! listener, as the plant and the controller open them); the recorder reads
+//! the samples in place ([`Receiver::drain_in_place`], no copy out of
+//! shared memory) and attaches every receiver's listener to its one WaitSet.
 //!
 //! The WaitSet returns on SIGINT/SIGTERM, after which the caller finishes the
 //! file. A recorder that starts after the plant records from the sample it
@@ -17,14 +21,12 @@
 use crate::foxglove::LogLevel;
 use crate::recording::Recording;
 use crate::writer::RecordingWriteError;
-use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use shared::contract::liveness::{Liveness, PeerChange};
-use shared::contract::ports;
+use shared::contract::ports::{self, PortIoError, PortOpenError, Receiver};
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
     ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
@@ -64,6 +66,9 @@ pub enum SubscribeError {
     /// The WaitSet could not be created or a listener attached.
     #[error("cannot set up the wait set: {0}")]
     WaitSet(String),
+    /// A subscription (the contract's [`Receiver`]) could not be opened.
+    #[error(transparent)]
+    Receiver(#[from] PortOpenError),
 }
 
 /// Recording stopped because of an error.
@@ -72,7 +77,10 @@ pub enum RunError {
     /// Writing the file failed (what was flushed stays readable).
     #[error(transparent)]
     Write(#[from] RecordingWriteError),
-    /// Receiving from a service or waiting failed.
+    /// Receiving from a service failed.
+    #[error("iceoryx2 failed while recording: {0}")]
+    Receive(#[from] PortIoError),
+    /// Waiting failed.
     #[error("iceoryx2 failed while recording: {0}")]
     Ipc(String),
 }
@@ -86,11 +94,6 @@ pub enum StopReason {
     RunEnded,
     /// The launcher that started the run died or left (node liveness).
     LauncherGone,
-}
-
-struct Subscription<P: Debug + ZeroCopySend + 'static> {
-    subscriber: Subscriber<ipc::Service, P, ()>,
-    listener: Listener<ipc::Service>,
 }
 
 /// The contract's open helpers, with their error in this module's terms.
@@ -119,49 +122,6 @@ fn open_event(
     })
 }
 
-impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
-    fn open(node: &Node<ipc::Service>, name: &str, qos: &Qos) -> Result<Self, SubscribeError> {
-        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
-            port,
-            service: name.to_string(),
-            reason: format!("{error:?}"),
-        };
-        let subscriber = open_pubsub::<P>(node, name, qos)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| port_error("subscriber", &e))?;
-        let listener = open_event(node, name, qos)?
-            .listener_builder()
-            .create()
-            .map_err(|e| port_error("listener", &e))?;
-        Ok(Self {
-            subscriber,
-            listener,
-        })
-    }
-
-    /// Takes every pending sample and hands it to `record`; returns how
-    /// many there were.
-    fn drain(
-        &self,
-        mut record: impl FnMut(
-            &iceoryx2::sample::Sample<ipc::Service, P, ()>,
-        ) -> Result<(), RecordingWriteError>,
-    ) -> Result<usize, RunError> {
-        let mut count = 0;
-        loop {
-            match self.subscriber.receive() {
-                Ok(Some(sample)) => {
-                    record(&sample)?;
-                    count += 1;
-                }
-                Ok(None) => return Ok(count),
-                Err(error) => return Err(RunError::Ipc(format!("receive: {error:?}"))),
-            }
-        }
-    }
-}
-
 /// Says on `/log` that receiving waited for the file writer thread, once
 /// per new wait (they are rare: the queue holds
 /// [`crate::file_thread::QUEUE_DEPTH`] flushes); returns the count reported.
@@ -187,11 +147,11 @@ fn report_writer_stalls(recording: &mut Recording, reported: u64) -> Result<u64,
 pub struct Subscriptions {
     // Ports must drop before the node that owns them: fields drop in
     // declaration order, so `node` is last.
-    state: Subscription<StateSample>,
-    command: Subscription<Command>,
-    diagnostics: Subscription<Diagnostics>,
-    ground_truth: Subscription<GroundTruth>,
-    events: Subscription<Event>,
+    state: Receiver<StateSample>,
+    command: Receiver<Command>,
+    diagnostics: Receiver<Diagnostics>,
+    ground_truth: Receiver<GroundTruth>,
+    events: Receiver<Event>,
     event_publisher: Publisher<ipc::Service, Event, ()>,
     event_notifier: Notifier<ipc::Service>,
     /// The newest state sequence taken in, for a lockstep plant's
@@ -239,11 +199,11 @@ impl Subscriptions {
         Ok(Self {
             progress,
             progress_sent: Cell::new(None),
-            state: Subscription::open(&node, &names.state, &STATE_QOS)?,
-            command: Subscription::open(&node, &names.command, &COMMAND_QOS)?,
-            diagnostics: Subscription::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
-            ground_truth: Subscription::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS)?,
-            events: Subscription::open(&node, &names.events, &EVENTS_QOS)?,
+            state: Receiver::open(&node, &names.state, &STATE_QOS)?,
+            command: Receiver::open(&node, &names.command, &COMMAND_QOS)?,
+            diagnostics: Receiver::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
+            ground_truth: Receiver::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS)?,
+            events: Receiver::open(&node, &names.events, &EVENTS_QOS)?,
             event_publisher,
             event_notifier,
             signalled_at_open,
@@ -266,24 +226,27 @@ impl Subscriptions {
     fn drain_all(&self, recording: &mut Recording) -> Result<bool, RunError> {
         let mut saw_final = false;
         let mut newest = self.progress_sent.get();
-        self.state.drain(|sample| {
+        self.state.drain_in_place(|sample, _| {
             saw_final |= sample.has(state_flags::FINAL);
             newest = Some(newest.map_or(sample.sequence, |n| n.max(sample.sequence)));
-            recording.on_state(sample, Instant::now())
+            Ok::<_, RunError>(recording.on_state(sample, Instant::now())?)
         })?;
-        self.command
-            .drain(|sample| recording.on_command(sample, Instant::now()))?;
-        self.diagnostics
-            .drain(|sample| recording.on_diagnostics(sample, Instant::now()))?;
-        self.ground_truth
-            .drain(|sample| recording.on_ground_truth(sample, Instant::now()))?;
-        let own = self.event_publisher.id();
-        self.events.drain(|sample| {
+        self.command.drain_in_place(|sample, _| {
+            Ok::<_, RunError>(recording.on_command(sample, Instant::now())?)
+        })?;
+        self.diagnostics.drain_in_place(|sample, _| {
+            Ok::<_, RunError>(recording.on_diagnostics(sample, Instant::now())?)
+        })?;
+        self.ground_truth.drain_in_place(|sample, _| {
+            Ok::<_, RunError>(recording.on_ground_truth(sample, Instant::now())?)
+        })?;
+        let own = self.event_publisher.id().value();
+        self.events.drain_in_place(|sample, publisher| {
             // The recorder's own events are already on /log.
-            if sample.header().publisher_id() == own {
+            if publisher == own {
                 return Ok(());
             }
-            recording.on_event(sample, Instant::now())
+            Ok::<_, RunError>(recording.on_event(sample, Instant::now())?)
         })?;
         // Samples missing from the file (sequence gaps): an event in the
         // file, and one to the other processes (the launcher counts them).
@@ -325,11 +288,11 @@ impl Subscriptions {
             .create::<ipc::Service>()
             .map_err(|error| RunError::Ipc(format!("wait set: {error:?}")))?;
         let listeners = [
-            &self.state.listener,
-            &self.command.listener,
-            &self.diagnostics.listener,
-            &self.ground_truth.listener,
-            &self.events.listener,
+            self.state.listener(),
+            self.command.listener(),
+            self.diagnostics.listener(),
+            self.ground_truth.listener(),
+            self.events.listener(),
         ];
         let mut guards = Vec::with_capacity(listeners.len());
         for listener in listeners {

@@ -594,6 +594,40 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         Ok(())
     }
 
+    /// Takes every pending value in place (not copied out of shared
+    /// memory) and hands each, with the id of the publisher that sent it
+    /// (as [`Receiver::receive_with_origin`]), to `take`; returns how many
+    /// there were. For a reader that only looks at large samples (the
+    /// recorder). Stops at `take`'s first error.
+    pub fn drain_in_place<E: From<PortIoError>>(
+        &self,
+        mut take: impl FnMut(&T, u128) -> Result<(), E>,
+    ) -> Result<usize, E> {
+        let mut count = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    take(sample.payload(), sample.header().publisher_id().value())?;
+                    count += 1;
+                }
+                Ok(None) => return Ok(count),
+                Err(source) => {
+                    return Err(PortIoError::Receive {
+                        name: self.name.clone(),
+                        source,
+                    }
+                    .into())
+                }
+            }
+        }
+    }
+
+    /// The listener, for a caller that sleeps on several receivers in one
+    /// WaitSet (the recorder); [`Receiver::wait`] is the wait on one.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
     /// Publishers currently attached to the service.
     pub fn publisher_count(&self) -> usize {
         self.factory.dynamic_config().number_of_publishers()
