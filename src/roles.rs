@@ -9,7 +9,7 @@
 
 use crate::system::resolve::is;
 use crate::system::unicycle::UnicycleSystem;
-use crate::system::{resolve_model, ModelChoiceError, Registry, System};
+use crate::system::{resolve_model, ModelChoiceError, ModelRun, Registry, System};
 use crate::{conformance, exit, experiments, launcher, replay, sim};
 use clap::{Parser, Subcommand};
 use shared::scenario::Scenario;
@@ -170,6 +170,21 @@ fn refused(path: Option<&Path>, error: &crate::system::ParamInvalid) -> anyhow::
     exit::bad_input(format!("scenario {origin}: {error}"))
 }
 
+/// The scenario a process of `system` runs (`path`, or the defaults) and
+/// the model it resolves to; a value the model refuses is a scenario error.
+fn scenario_and_model<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    path: Option<&Path>,
+    run_id: &str,
+) -> anyhow::Result<(Scenario, ModelRun<S::Design, N>)>
+where
+    S: System<N, M, P>,
+{
+    let scenario = Scenario::for_process(path, run_id)?;
+    let run = resolve_model(system, &scenario).map_err(|e| refused(path, &e))?;
+    Ok((scenario, run))
+}
+
 /// The `plant` process (the simulator) of `system`.
 fn plant_role<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
@@ -178,9 +193,7 @@ fn plant_role<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
-    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
-    let run =
-        resolve_model(system, &scenario).map_err(|e| refused(args.scenario.as_deref(), &e))?;
+    let (scenario, run) = scenario_and_model(system, args.scenario.as_deref(), &args.run_id)?;
     plant::cli::run_with(args, scenario, run.design, run.x0, run.disturbance)
 }
 
@@ -193,9 +206,7 @@ fn controller_role<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
-    let scenario = Scenario::for_process(args.scenario.as_deref(), &args.run_id)?;
-    let run =
-        resolve_model(system, &scenario).map_err(|e| refused(args.scenario.as_deref(), &e))?;
+    let (scenario, run) = scenario_and_model(system, args.scenario.as_deref(), &args.run_id)?;
     let announcement = crate::system::resolve::announcement(system, &scenario, &run);
     controller::cli::run_with(args, scenario, run.design, announcement)
 }

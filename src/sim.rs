@@ -14,7 +14,6 @@ use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
 use serde::Serialize;
 use shared::disturbance::DisturbanceSpec;
 use shared::model::{Model, State};
-use shared::unicycle::geometry::planar_radius;
 use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
 use std::process::ExitCode;
 
@@ -110,35 +109,6 @@ pub struct SimReport {
     pub v0: Option<f64>,
     /// `V(Λ = 0)` at the first solve (MPC only).
     pub v0_kaux: Option<f64>,
-}
-
-/// Parses `x,y,theta` and checks it against `X`.
-pub fn parse_x0(text: &str, params: &UnicycleParams) -> anyhow::Result<UnicycleState> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        return Err(bad_input(format!(
-            "--x0 '{text}': expected 3 comma-separated numbers x,y,theta, got {}",
-            parts.len()
-        )));
-    }
-    let mut values = [0.0; 3];
-    for (slot, part) in values.iter_mut().zip(&parts) {
-        let value: f64 = part
-            .parse()
-            .map_err(|_| bad_input(format!("--x0 '{text}': '{part}' is not a number")))?;
-        if !value.is_finite() {
-            return Err(bad_input(format!("--x0 '{text}': '{part}' is not finite")));
-        }
-        *slot = value;
-    }
-    let radius = planar_radius(values[0], values[1]);
-    if radius > params.radius {
-        return Err(bad_input(format!(
-            "--x0 '{text}': ‖(x, y)‖ = {radius} is outside X (radius R = {})",
-            params.radius
-        )));
-    }
-    Ok(Unicycle::state(values[0], values[1], values[2]))
 }
 
 /// Builds the model from `--formulas` and `--delta`.
