@@ -15,9 +15,9 @@
 
 use crate::foxglove::{
     ArrowPrimitive, Color, FrameTransform, LinePrimitive, LineType, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, TextPrimitive, Time, Vector3,
+    SpherePrimitive, TextPrimitive, Time, Vector3,
 };
-use crate::scene::{prediction_update, write_json, CIRCLE_VERTICES, RED};
+use crate::scene::{prediction_update, write_entities, write_json, CIRCLE_VERTICES, RED};
 use crate::topics::{STATE_FRAME, WORLD_FRAME};
 use shared::contract::Diagnostics;
 use shared::describe::{Drawing, FrameFromState, Rgba, Shape};
@@ -211,13 +211,7 @@ impl ModelScene {
             },
             model_marker,
         ];
-        write_json(
-            &SceneUpdate {
-                deletions: &[],
-                entities: &entities,
-            },
-            out,
-        )
+        write_entities(&entities, out)
     }
 
     /// `world` → [`STATE_FRAME`] at `state` (`/tf`).

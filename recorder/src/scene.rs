@@ -164,13 +164,7 @@ impl SceneBuilder {
                 ..SceneEntity::empty(time, ROBOT_FRAME, "robot")
             },
         ];
-        write_json(
-            &SceneUpdate {
-                deletions: &[],
-                entities: &entities,
-            },
-            out,
-        )
+        write_entities(&entities, out)
     }
 
     /// `world_from_robot` at `(x, y, θ)` (`/tf`).
@@ -223,13 +217,7 @@ impl SceneBuilder {
             lines: &lines,
             ..SceneEntity::empty(time, WORLD_FRAME, "cone")
         }];
-        write_json(
-            &SceneUpdate {
-                deletions: &[],
-                entities: &entities,
-            },
-            out,
-        )
+        write_entities(&entities, out)
     }
 
     /// The predicted worst-case trajectory through `points` (world-frame
@@ -277,10 +265,16 @@ pub fn prediction_update(
         lines: &lines,
         ..SceneEntity::empty(time, WORLD_FRAME, "worst_case_prediction")
     }];
+    write_entities(&entities, out)
+}
+
+/// Serialises a scene update that adds (or replaces) `entities` and
+/// deletes nothing into `out`: every scene message the recorder writes.
+pub fn write_entities(entities: &[SceneEntity<'_>], out: &mut Vec<u8>) -> serde_json::Result<()> {
     write_json(
         &SceneUpdate {
             deletions: &[],
-            entities: &entities,
+            entities,
         },
         out,
     )
