@@ -247,12 +247,80 @@ class RecorderBackpressure:
                 return
 
 
-def _percentiles(values: List[float]) -> str:
-    if not values:
+class LatencySummary:
+    """A bounded streaming summary of latencies (µs): count, min, max, mean
+    and a fixed histogram of logarithmic buckets, 1 % wide from 0.1 µs to
+    about 10 s, plus one bucket below and one above. A long run keeps the
+    same few kB however many samples it takes (the plant used to keep every
+    value: about 33 bytes a sample, 170 MB a day at 60 Hz). The
+    percentiles come from the histogram, within one bucket (1 %)."""
+
+    LOWEST_US = 0.1
+    GROWTH = 1.01
+    BUCKETS = 1854  # ceil(log(1e7 / 0.1) / log(1.01)) + 2
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.min = math.inf
+        self.max = -math.inf
+        self._sum = 0.0
+        self._buckets = [0] * self.BUCKETS
+
+    def _bucket(self, value: float) -> int:
+        if not value > self.LOWEST_US:  # also NaN
+            return 0
+        index = 1 + int(math.log(value / self.LOWEST_US) / math.log(self.GROWTH))
+        return min(index, self.BUCKETS - 1)
+
+    def _value_of(self, index: int) -> float:
+        """The upper edge of bucket ``index`` (clamped to the extremes seen)."""
+        edge = self.LOWEST_US * self.GROWTH ** index
+        return min(max(edge, self.min), self.max)
+
+    def add(self, value: float) -> None:
+        self.count += 1
+        self.min = min(self.min, value)
+        self.max = max(self.max, value)
+        self._sum += value
+        self._buckets[self._bucket(value)] += 1
+
+    def __len__(self) -> int:
+        return self.count
+
+    @property
+    def mean(self) -> float:
+        return self._sum / self.count if self.count else math.nan
+
+    def percentile(self, q: float) -> float:
+        """The value at quantile ``q`` (nearest rank), within one bucket."""
+        if not self.count:
+            return math.nan
+        rank = min(self.count, max(1, int(q * (self.count - 1) + 0.5) + 1))
+        seen = 0
+        for index, n in enumerate(self._buckets):
+            seen += n
+            if seen >= rank:
+                return self._value_of(index)
+        return self.max
+
+    def histogram(self) -> List[List[float]]:
+        """``[upper edge µs, count]`` of every non-empty bucket, increasing."""
+        return [[self._value_of(i), n] for i, n in enumerate(self._buckets) if n]
+
+    def to_dict(self) -> Optional[dict]:
+        """The summary as the Rust plant writes it into ``plant-stats.json``
+        (``count``, ``p50``, ``p99``, ``max``) plus ``min`` and ``mean``;
+        ``None`` without a value."""
+        if not self.count:
+            return None
+        return {"count": self.count, "p50": self.percentile(0.5), "p99": self.percentile(0.99),
+                "max": self.max, "min": self.min, "mean": self.mean}
+
+
+def _percentiles(values: LatencySummary) -> str:
+    if not values.count:
         return "no latency samples"
-    s = sorted(values)
-    pick = lambda q: s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]  # noqa: E731
-    return f"p50 {pick(0.5):.1f} p99 {pick(0.99):.1f} max {s[-1]:.1f}"
+    return f"p50 {values.percentile(0.5):.1f} p99 {values.percentile(0.99):.1f} max {values.max:.1f}"
 
 
 @dataclass
@@ -267,7 +335,7 @@ class Stats:
     stale_commands: int = 0
     x_final: List[float] = field(default_factory=list)
     t_final_s: float = 0.0
-    ipc_latency_us: List[float] = field(default_factory=list)
+    ipc_latency_us: LatencySummary = field(default_factory=LatencySummary)
 
     @property
     def exit_code(self) -> int:
@@ -375,7 +443,7 @@ class PlantRuntime:
         if command.answers_sequence == self.k and not self._answered:
             self._answered = True
             round_trip_us = (time.perf_counter() - self._sent_at) * 1e6
-            self.stats.ipc_latency_us.append(round_trip_us - command.compute_time_us)
+            self.stats.ipc_latency_us.add(round_trip_us - command.compute_time_us)
         u, rejection = check_command(command, self.scenario)
         if rejection is not None:
             self.stats.rejected_commands += 1

@@ -5,7 +5,8 @@ import math
 import unittest
 
 from minmax_mpc_plant import contract as c
-from minmax_mpc_plant.runtime import Scenario, Watchdog, check_command, must_wait, wrap_to_pi
+from minmax_mpc_plant.runtime import (LatencySummary, Scenario, Stats, Watchdog, check_command,
+                                     must_wait, wrap_to_pi)
 
 DELTA = 0.0167
 
@@ -105,3 +106,31 @@ class BackpressureTest(unittest.TestCase):
         self.assertFalse(must_wait(1000, 1000 - w))
         self.assertTrue(must_wait(1000, 1000 - w - 1))
         self.assertEqual(c.RECORDER_STALL_S, 2.0)
+
+
+class LatencySummaryTest(unittest.TestCase):
+    def test_stays_bounded_however_many_samples(self):
+        stats = Stats()
+        stats.ipc_latency_us.add(50.0)
+        size = len(stats.ipc_latency_us._buckets)
+        for i in range(200_000):
+            stats.ipc_latency_us.add(10.0 + (i % 997) * 0.5)
+        self.assertEqual(len(stats.ipc_latency_us._buckets), size)
+        self.assertFalse(hasattr(stats.ipc_latency_us, "append"), "no list of every value")
+        self.assertEqual(stats.ipc_latency_us.count, 200_001)
+
+    def test_summary_matches_the_exact_figures_within_a_bucket(self):
+        values = [float(v) for v in range(1, 1001)] + [0.01, -3.0, 5e7]
+        summary = LatencySummary()
+        for v in values:
+            summary.add(v)
+        s = sorted(values)
+        exact = lambda q: s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]  # noqa: E731
+        for q in (0.5, 0.99):
+            self.assertAlmostEqual(summary.percentile(q), exact(q), delta=exact(q) * 0.011)
+        d = summary.to_dict()
+        self.assertEqual(set(d), {"count", "p50", "p99", "max", "min", "mean"})
+        self.assertEqual((d["count"], d["min"], d["max"]), (len(values), -3.0, 5e7))
+        self.assertAlmostEqual(d["mean"], sum(values) / len(values))
+        self.assertEqual(sum(n for _, n in summary.histogram()), len(values))
+        self.assertIsNone(LatencySummary().to_dict())
