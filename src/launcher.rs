@@ -35,7 +35,9 @@ use reference::{kaux_reference, KauxReference};
 use serde::Serialize;
 use shared::contract::handshake::{FINAL_ANSWER_TIMEOUT_S, PLANT_GRACE_S};
 use shared::contract::liveness::Liveness;
-use shared::contract::ports::{create_run_node, port_counts, termination_signal, Termination};
+use shared::contract::ports::{
+    create_run_node, open_pubsub, subscribers_of, termination_signal, Termination,
+};
 use shared::contract::stale;
 use shared::contract::{state_flags, EventSource, ServiceNames, StateSample, STATE_QOS};
 use shared::model::{BangBangDesign, State};
@@ -147,12 +149,17 @@ where
     recorder_args.extend(["--output".into(), path_arg(&files.mcap)]);
     recorder_args.extend(["--scenario".into(), path_arg(&files.scenario)]);
     recorder_args.extend(args.realtime_args_of("recorder"));
-    // Subscribers that exist already (tools, tests) must not be mistaken
-    // for the recorder.
-    let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;
+    // The state service stays open while the launcher waits for the
+    // recorder (until `progress` holds its own port): opening and dropping
+    // it on each poll created and removed the service every 10 ms, and a
+    // launcher killed half-way through a removal left it unusable (see
+    // `shared::contract::stale`). Subscribers that exist already (tools,
+    // tests) must not be mistaken for the recorder.
+    let state_service = open_pubsub::<StateSample>(&node, &names.state, &STATE_QOS)?;
+    let others = subscribers_of(&state_service);
     let mut recorder = ChildProcess::spawn("recorder", &recorder_args)?;
     let mut late_recorder = None;
-    match wait_for_recorder(&node, &names, &mut recorder, others)? {
+    match wait_for_recorder(&node, &state_service, &mut recorder, others)? {
         RecorderStart::Subscribed => {}
         RecorderStart::Interrupted(signal) => {
             // Interrupted during start-up: only the recorder exists yet.
@@ -174,6 +181,7 @@ where
         system.progress_text(&model.design, &state)
     };
     let mut progress = Progress::open(&node, &names, &describe, args.quiet || args.json)?;
+    drop(state_service);
     let mut controller = ChildProcess::spawn("controller", &common("controller"))?;
     let mut plant = match scenario.plant {
         PlantSource::Sim => {
@@ -409,12 +417,18 @@ fn refuse_run_id_in_use(scenario: &Scenario) -> anyhow::Result<()> {
         )));
     }
     let prefix = format!("{}/{run_id}/", shared::contract::SERVICE_ROOT);
-    match stale::remove_half_created_services(
-        |name| name.starts_with(&prefix),
-        stale::HALF_CREATED_MIN_AGE,
-    ) {
+    // No process of this run is alive: whatever of its services is stuck
+    // half-created (or half-removed) has no living creator, whatever its
+    // age. A living external plant may be creating its services right now:
+    // then only what is older than any creation takes.
+    let min_age = if live.is_empty() {
+        Duration::ZERO
+    } else {
+        stale::HALF_CREATED_MIN_AGE
+    };
+    match stale::remove_stuck_services(|name| name.starts_with(&prefix), min_age) {
         Ok(removed) if !removed.is_empty() => eprintln!(
-            "note: removed {} half-created service(s) of run '{run_id}' left by a process killed during start-up",
+            "note: removed {} half-created or half-removed service(s) of run '{run_id}' left by a process killed during start-up",
             removed.len()
         ),
         Ok(_) => {}

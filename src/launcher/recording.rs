@@ -16,9 +16,8 @@
 
 use super::children::ChildProcess;
 use serde::Serialize;
-use shared::contract::ports::{port_counts, sleep, termination_received, termination_signal};
-use shared::contract::ports::{IpcNode, Termination};
-use shared::contract::{ServiceNames, StateSample, STATE_QOS};
+use shared::contract::ports::{sleep, subscribers_of, termination_received, termination_signal};
+use shared::contract::ports::{IpcNode, StateService, Termination};
 use std::path::Path;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
@@ -40,11 +39,11 @@ pub enum RecorderStart {
 }
 
 /// Waits until the recorder subscribes to the state service (so it misses
-/// no sample). `others` is the number of subscribers that were there
-/// before it started (tools, tests).
+/// no sample), which the caller holds open. `others` is the number of
+/// subscribers that were there before it started (tools, tests).
 pub fn wait_for_recorder(
     node: &IpcNode,
-    names: &ServiceNames,
+    state_service: &StateService,
     recorder: &mut ChildProcess,
     others: usize,
 ) -> anyhow::Result<RecorderStart> {
@@ -53,8 +52,7 @@ pub fn wait_for_recorder(
         if let Some(signal) = termination_signal(node) {
             return Ok(RecorderStart::Interrupted(signal));
         }
-        let (subscribers, _) = port_counts::<StateSample>(node, &names.state, &STATE_QOS)?;
-        if subscribers > others {
+        if subscribers_of(state_service) > others {
             return Ok(RecorderStart::Subscribed);
         }
         if let Some(status) = recorder.poll() {

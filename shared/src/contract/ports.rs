@@ -253,8 +253,23 @@ pub fn sleep(node: &IpcNode, duration: Duration) -> bool {
     termination_signal(node).is_none()
 }
 
+/// The plant's state service as opened by [`open_pubsub`], e.g. held open
+/// by a launcher while it waits for the recorder to subscribe.
+pub type StateService = PubSubFactory<ipc::Service, super::StateSample, ()>;
+
+/// Subscribers currently attached to the pub-sub service behind `factory`.
+pub fn subscribers_of<T>(factory: &PubSubFactory<ipc::Service, T, ()>) -> usize
+where
+    T: Debug + ZeroCopySend + Copy + 'static,
+{
+    factory.dynamic_config().number_of_subscribers()
+}
+
 /// Subscribers and publishers currently attached to the pub-sub service
-/// `name` (opening it with `qos` if needed), e.g. to wait for a recorder.
+/// `name` (opening it with `qos` if needed). A one-off check: while no
+/// other port holds the service, each call creates and removes it, so a
+/// loop that waits for a subscriber holds an [`open_pubsub`] factory
+/// instead.
 pub fn port_counts<T>(
     node: &IpcNode,
     name: &str,
@@ -316,7 +331,8 @@ where
 
 /// How a service is stuck after iceoryx2's own open has waited for it.
 enum Stuck {
-    /// "Hangs in creation": its creator was killed mid-way.
+    /// "Hangs in creation": its creator, or its last user while removing
+    /// it, was killed mid-way.
     HalfCreated,
     /// "Marked for destruction": its last user left, but died before it
     /// removed the service.
@@ -334,7 +350,7 @@ fn retry_if_half_created<F, E>(
     match open() {
         Err(e) => {
             let removed = match stuck(&e) {
-                Some(Stuck::HalfCreated) => super::stale::remove_half_created_services(
+                Some(Stuck::HalfCreated) => super::stale::remove_stuck_services(
                     |service| service == name,
                     super::stale::HALF_CREATED_MIN_AGE,
                 ),

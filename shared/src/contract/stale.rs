@@ -1,20 +1,38 @@
 //! What a killed process leaves behind, and how a run gets rid of it.
 //!
-//! iceoryx2 creates a service in two steps: it writes the service's static
-//! configuration file with owner read–write permissions ("still being
-//! created"), then makes it read-only ("finalised"). A process killed
-//! between the two (a SIGKILL during start-up) leaves a file that stays in
-//! the "being created" state for good, and every later open of that service
-//! fails with `HangsInCreation` — the run id would be unusable forever. The
-//! dead node's own cleanup does not remove it, because the service was never
-//! registered with the node.
+//! iceoryx2 keeps a service in two places: a static configuration file
+//! under its root (`<root>/services/iox2_<hash>.service`, holding the
+//! service's name and unique id) and a dynamic configuration segment in
+//! shared memory (`/dev/shm/iox2_…_<unique id>.dynamic`, the service's
+//! registry of nodes and ports). An opener reads the static file, then
+//! waits up to `creation_timeout` (1 s) for the dynamic segment; if it is
+//! still not there it gives up with `HangsInCreation`. A process SIGKILLed
+//! at the wrong instant leaves a service in one of three states that make
+//! every later open of it fail that way, for good:
 //!
-//! Creation takes milliseconds and iceoryx2's own open already waits
-//! `creation_timeout` (1 s by default) for it, so a file still "being
-//! created" after [`HALF_CREATED_MIN_AGE`] has no living creator: it is
-//! removed, which lets the next open create the service afresh. Only files
-//! whose recorded service name passes the caller's filter are touched, so
-//! one run never removes another's.
+//! * **static file "being created"**: iceoryx2 writes it with owner
+//!   read–write permissions and makes it read-only once written; killed in
+//!   between, it stays "being created" (with or without its content);
+//! * **static file finalised, no dynamic segment**: the creator was killed
+//!   after it finalised the static file and before it created the segment;
+//!   or the service's *last user* was killed while removing it: iceoryx2
+//!   removes the dynamic segment first and the static file last (after it
+//!   removed its node's tag for the service, so no dead-node cleanup ever
+//!   finds it). The launcher's start-up wait for the recorder opened and
+//!   dropped the state service every 10 ms, so a SIGKILL of the launcher in
+//!   its first tens of milliseconds hit this window about once in a
+//!   hundred start-ups;
+//! * **dynamic segment never initialised**: created write-only and made
+//!   readable once initialised; killed in between, it stays unreadable.
+//!
+//! Each of these takes a living creator milliseconds, and the opener has
+//! already waited 1 s, so a service found in one of them with its files
+//! older than [`HALF_CREATED_MIN_AGE`] has no living creator: its files are
+//! removed ([`remove_stuck_services`]) and the next open creates it
+//! afresh. A launcher that has checked that no process of its run is alive
+//! removes them at once, whatever their age. Only files whose recorded
+//! service name passes the caller's filter are touched, so one run never
+//! removes another's.
 //!
 //! [`live_roles`] answers the other start-up question — is this run id in
 //! use by a living process? — from iceoryx2's node registry, which is
@@ -62,11 +80,14 @@ fn recorded_service_name(content: &str) -> Option<&str> {
     })
 }
 
-/// Removes every static service file that is still "being created" after
-/// `min_age` and whose service name passes `belongs`. Returns the service
-/// names removed. Files that vanish or cannot be read meanwhile are skipped
-/// (another process may be cleaning up at the same time).
-pub fn remove_half_created_services(
+/// Removes every service whose name passes `belongs` and that is stuck in
+/// a state a killed process left behind (see the module docs): its static
+/// file still "being created", or finalised without a usable dynamic
+/// segment (missing, or never initialised), its files all older than
+/// `min_age`. Returns the service names removed. Files that vanish or
+/// cannot be read meanwhile are skipped (another process may be cleaning
+/// up at the same time).
+pub fn remove_stuck_services(
     belongs: impl Fn(&str) -> bool,
     min_age: Duration,
 ) -> std::io::Result<Vec<String>> {
@@ -82,10 +103,16 @@ pub fn remove_abandoned_service(name: &str) -> std::io::Result<Vec<String>> {
     remove_service_files(|service| service == name, Duration::ZERO, false)
 }
 
+/// The age of a file from its modification time (zero if in the future).
+fn age_of(metadata: &std::fs::Metadata, now: SystemTime) -> Option<Duration> {
+    let modified = metadata.modified().ok()?;
+    Some(now.duration_since(modified).unwrap_or(Duration::ZERO))
+}
+
 fn remove_service_files(
     belongs: impl Fn(&str) -> bool,
     min_age: Duration,
-    only_being_created: bool,
+    only_stuck: bool,
 ) -> std::io::Result<Vec<String>> {
     let (dir, suffix) = service_files();
     let entries = match std::fs::read_dir(&dir) {
@@ -104,12 +131,8 @@ fn remove_service_files(
             continue;
         };
         let creating = metadata.permissions().mode() & 0o777 == CREATING_MODE;
-        let old_enough = metadata
-            .modified()
-            .ok()
-            .and_then(|m| now.duration_since(m).ok())
-            .is_some_and(|age| age >= min_age);
-        if !(metadata.is_file() && (creating || !only_being_created) && old_enough) {
+        let old_enough = age_of(&metadata, now).is_some_and(|age| age >= min_age);
+        if !(metadata.is_file() && old_enough) {
             continue;
         }
         let Ok(content) = std::fs::read_to_string(&path) else {
@@ -120,17 +143,127 @@ fn remove_service_files(
             // name to match, and no living creator (creation writes within
             // milliseconds, and the file is older than `min_age`). It
             // blocks its service for every run alike, so it goes whoever
-            // asks.
-            if only_being_created && creating && std::fs::remove_file(&path).is_ok() {
+            // asks — but only after the full age: an empty file of another
+            // run may be a living creator's, whatever this run knows of its
+            // own processes.
+            let aged = age_of(&metadata, now).is_some_and(|age| age >= HALF_CREATED_MIN_AGE);
+            if only_stuck && creating && aged && std::fs::remove_file(&path).is_ok() {
                 removed.push(format!("(a nameless half-created file {})", path.display()));
             }
             continue;
         };
-        if belongs(name) && std::fs::remove_file(&path).is_ok() {
+        if !belongs(name) {
+            continue;
+        }
+        let segment = if creating {
+            None
+        } else {
+            match recorded_unique_service_id(&content).map(|id| dynamic_segment(id, now)) {
+                // A finalised service in use (or being set up right now).
+                Some(Segment::Ready) => {
+                    if only_stuck {
+                        continue;
+                    }
+                    None
+                }
+                // The creator or the last user died between the static
+                // file and the dynamic segment.
+                Some(Segment::Missing) => None,
+                Some(Segment::Uninitialised { path, age }) => {
+                    if age < min_age {
+                        continue;
+                    }
+                    Some(path)
+                }
+                // A finalised file without a readable id: not a state a
+                // killed process leaves; leave it to iceoryx2.
+                None => {
+                    if only_stuck {
+                        continue;
+                    }
+                    None
+                }
+            }
+        };
+        if let Some(segment) = segment {
+            let _ = std::fs::remove_file(segment);
+        }
+        if std::fs::remove_file(&path).is_ok() {
             removed.push(name.to_string());
         }
     }
     Ok(removed)
+}
+
+/// The unique service id recorded in a static service file (its
+/// `[unique_service_id]` table: `payload_value` the low, `unique_value` the
+/// high 64 bits), which names the service's dynamic segment.
+fn recorded_unique_service_id(content: &str) -> Option<u128> {
+    let mut in_table = false;
+    let (mut low, mut high) = (None, None);
+    for line in content.lines().map(str::trim) {
+        if line.starts_with('[') {
+            in_table = line == "[unique_service_id]";
+            continue;
+        }
+        if !in_table {
+            continue;
+        }
+        let Some((key, value)) = line.split_once('=') else {
+            continue;
+        };
+        let value: u64 = value.trim().parse().ok()?;
+        match key.trim() {
+            "payload_value" => low = Some(value),
+            "unique_value" => high = Some(value),
+            _ => {}
+        }
+    }
+    Some((u128::from(high?) << 64) | u128::from(low?))
+}
+
+/// The state of a service's dynamic segment in shared memory.
+#[derive(Debug, PartialEq)]
+enum Segment {
+    /// Readable: initialised.
+    Ready,
+    /// There is none.
+    Missing,
+    /// Still write-only (never initialised), this old.
+    Uninitialised { path: PathBuf, age: Duration },
+}
+
+/// The state of the dynamic segment of the service with unique id `id`.
+fn dynamic_segment(id: u128, now: SystemTime) -> Segment {
+    match find_dynamic_segment(id) {
+        None => Segment::Missing,
+        Some((_, metadata)) if metadata.permissions().mode() & 0o400 != 0 => Segment::Ready,
+        Some((path, metadata)) => Segment::Uninitialised {
+            path,
+            age: age_of(&metadata, now).unwrap_or(Duration::ZERO),
+        },
+    }
+}
+
+/// The dynamic segment of the service with unique id `id`, if any.
+fn find_dynamic_segment(id: u128) -> Option<(PathBuf, std::fs::Metadata)> {
+    let global = &Config::global_config().global;
+    let prefix = global.prefix.to_string();
+    let tail = format!("{id}{}", global.service.dynamic_config_storage_suffix);
+    let entries = std::fs::read_dir(SHARED_MEMORY_DIR).ok()?;
+    entries.flatten().find_map(|entry| {
+        let file_name = entry.file_name();
+        let file_name = file_name.to_string_lossy();
+        // `<prefix><hash of the root>_<id><suffix>`.
+        let ours = file_name.starts_with(&prefix)
+            && file_name
+                .strip_suffix(&tail)
+                .is_some_and(|head| head.len() == prefix.len() || head.ends_with('_'));
+        if !ours {
+            return None;
+        }
+        Some((entry.path(), entry.metadata().ok()?))
+    })
 }
 
 /// Where POSIX shared memory lives on Linux (iceoryx2's dynamic storages).
@@ -288,12 +421,11 @@ mod tests {
         let prefix = format!("mmpc/{run}/");
         // Too young: nothing is removed.
         let removed =
-            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3 * 3600))
+            remove_stuck_services(|n| n.starts_with(&prefix), Duration::from_secs(3 * 3600))
                 .unwrap();
         assert!(removed.is_empty());
         let removed =
-            remove_half_created_services(|n| n.starts_with(&prefix), Duration::from_secs(3600))
-                .unwrap();
+            remove_stuck_services(|n| n.starts_with(&prefix), Duration::from_secs(3600)).unwrap();
         assert_eq!(removed.len(), 2, "{removed:?}");
         assert!(
             removed.contains(&format!("mmpc/{run}/plant/state")),
@@ -310,5 +442,114 @@ mod tests {
             std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
             std::fs::remove_file(path).unwrap();
         }
+    }
+
+    #[test]
+    fn removes_a_finalised_service_without_a_usable_dynamic_segment() {
+        // Static files two hours old, fake segments in /dev/shm named as
+        // iceoryx2 names them (`<prefix>…_<id><suffix>`); the ids are far
+        // from any iceoryx2 would generate.
+        let (dir, suffix) = service_files();
+        std::fs::create_dir_all(&dir).unwrap();
+        let global = &Config::global_config().global;
+        let prefix = global.prefix.to_string();
+        let dynamic_suffix = global.service.dynamic_config_storage_suffix.to_string();
+        let pid = std::process::id();
+        let run = format!("stale-dyn-test-{pid}");
+        let two_hours_ago = SystemTime::now() - Duration::from_secs(7200);
+        let age = |path: &std::path::Path, mode: u32| {
+            let file = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+            file.set_modified(two_hours_ago).unwrap();
+            drop(file);
+            std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode)).unwrap();
+        };
+        let service = |stem: &str, high: u64| {
+            let path = dir.join(format!("iox2_staletest_{stem}_{pid}{suffix}"));
+            std::fs::write(
+                &path,
+                format!(
+                    "service_name = \"mmpc/{run}/{stem}\"\n[unique_service_id]\npayload_value = {pid}\nunique_value = {high}\n\n[messaging_pattern.Event]\nmax_nodes = 12\n"
+                ),
+            )
+            .unwrap();
+            age(&path, 0o400);
+            path
+        };
+        let segment = |high: u64, mode: u32| {
+            let id = (u128::from(high) << 64) | u128::from(pid);
+            let path = std::path::Path::new(SHARED_MEMORY_DIR)
+                .join(format!("{prefix}staletest_{id}{dynamic_suffix}"));
+            std::fs::write(&path, b"").unwrap();
+            age(&path, mode);
+            path
+        };
+        let base = u64::MAX - 1000;
+        // Removed by its last user killed half-way: no segment.
+        let half_removed = service("half-removed", base);
+        // Creator killed while initialising the segment.
+        let uninitialised = service("uninitialised", base + 1);
+        let uninitialised_segment = segment(base + 1, 0o200);
+        // A service in use.
+        let in_use = service("in-use", base + 2);
+        let in_use_segment = segment(base + 2, 0o600);
+        let removed = remove_stuck_services(
+            |n| n.starts_with(&format!("mmpc/{run}/")),
+            Duration::from_secs(3600),
+        )
+        .unwrap();
+        assert_eq!(removed.len(), 2, "{removed:?}");
+        assert!(!half_removed.exists(), "a half-removed service must go");
+        assert!(!uninitialised.exists());
+        assert!(
+            !uninitialised_segment.exists(),
+            "its never initialised segment goes with it"
+        );
+        assert!(in_use.exists(), "a service in use must stay");
+        assert!(in_use_segment.exists());
+        std::fs::set_permissions(&in_use, std::fs::Permissions::from_mode(0o600)).unwrap();
+        std::fs::remove_file(in_use).unwrap();
+        std::fs::remove_file(in_use_segment).unwrap();
+    }
+
+    #[test]
+    fn a_service_whose_last_user_was_killed_while_removing_it_opens_again() {
+        // The exact state a launcher SIGKILLed half-way through dropping
+        // the last handle of a service leaves: iceoryx2 removed the node's
+        // tag and the dynamic segment, not yet the static file. Every open
+        // then waited 1 s for the segment and failed with HangsInCreation.
+        use crate::contract::ports::{create_node, open_pubsub};
+        use crate::contract::{StateSample, STATE_QOS};
+        let run = format!("stale-real-{}", std::process::id());
+        let name = format!("mmpc/{run}/plant/state");
+        let node = create_node(&format!("mmpc/{run}/killed")).unwrap();
+        let service = open_pubsub::<StateSample>(&node, &name, &STATE_QOS).unwrap();
+        let (dir, suffix) = service_files();
+        let static_file = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| {
+                p.to_string_lossy().ends_with(&suffix)
+                    && std::fs::read_to_string(p)
+                        .is_ok_and(|c| recorded_service_name(&c) == Some(name.as_str()))
+            })
+            .expect("the service's static file");
+        let content = std::fs::read_to_string(&static_file).unwrap();
+        let id = recorded_unique_service_id(&content).expect("its unique id");
+        let segment = find_dynamic_segment(id).expect("its dynamic segment").0;
+        // Kill it half-way through the removal: nothing of it runs on.
+        std::mem::forget(service);
+        std::fs::remove_file(&segment).unwrap();
+        let hash = static_file
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string();
+        let node_dir = PathBuf::from(Config::global_config().global.node_dir().to_string())
+            .join(node.id().value().to_string());
+        let _ = std::fs::remove_file(node_dir.join(format!("{hash}.service_tag")));
+        let opener = create_node(&format!("mmpc/{run}/rerun")).unwrap();
+        let reopened = open_pubsub::<StateSample>(&opener, &name, &STATE_QOS);
+        assert!(reopened.is_ok(), "{:?}", reopened.err());
     }
 }
