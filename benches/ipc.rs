@@ -16,7 +16,14 @@
 //!   under two busy-loop CPU hogs (one per core), without and then with
 //!   `--realtime-priority N --lock-memory` on plant and controller, and
 //!   print the table of overruns and p99 (if the OS refuses SCHED_FIFO,
-//!   the plant exits with the OS error and the bench says so).
+//!   the plant exits with the OS error and the bench says so); with
+//!   `--stress-ng` the load is `stress-ng --cpu 2` instead of the hog
+//!   threads (skipped, with the reason printed, if `stress-ng` is not
+//!   installed);
+//! * `--timeline`: also write each realtime run's per-sample timeline
+//!   (`--timeline` of plant, controller and recorder) and print its
+//!   joined report (`minmax-mpc timeline DIR`: per-stage p50/p99/max, the
+//!   slowest samples and the marked work that overlapped them).
 //!
 //! It measures, on this machine, in one run:
 //!
@@ -42,6 +49,9 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
 const DELTA_S: f64 = 0.005;
 
+/// `--timeline`: this build's realtime runs write and report timelines.
+static TIMELINE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn main() {
     if std::env::var("MMPC_BENCH_ROLE").as_deref() == Ok("pong") {
         pong(&std::env::var("MMPC_BENCH_RUN").unwrap_or_default());
@@ -63,6 +73,10 @@ fn main() {
         .map(|(label, bin)| (label.to_string(), bin.to_string()))
         .collect();
     let with_recorder = args.iter().any(|a| a == "--recorder");
+    TIMELINE.store(
+        args.iter().any(|a| a == "--timeline"),
+        std::sync::atomic::Ordering::Relaxed,
+    );
     let dir = std::env::temp_dir().join(format!("mmpc-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
 
@@ -79,7 +93,8 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .cloned();
     if let Some(priority) = rt_priority {
-        rt_comparison(&dir, samples, &priority, &baseline);
+        let stress_ng = args.iter().any(|a| a == "--stress-ng");
+        rt_comparison(&dir, samples, &priority, &baseline, stress_ng);
         let _ = std::fs::remove_dir_all(&dir);
         return;
     }
@@ -113,30 +128,92 @@ fn main() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Realtime under two CPU hogs, without and with real-time scheduling.
-fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers) {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    let stop = std::sync::Arc::new(AtomicBool::new(false));
-    let hogs: Vec<_> = (0..2)
-        .map(|_| {
-            let stop = std::sync::Arc::clone(&stop);
-            std::thread::spawn(move || {
-                let mut x = 0u64;
-                while !stop.load(Ordering::Relaxed) {
-                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-                }
+/// The CPU load of the RT comparison: the bench's own busy-loop threads,
+/// one per core, or `stress-ng --cpu 2`.
+enum Load {
+    Hogs(
+        std::sync::Arc<std::sync::atomic::AtomicBool>,
+        Vec<std::thread::JoinHandle<()>>,
+    ),
+    StressNg(Child),
+}
+
+impl Load {
+    fn hogs() -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let hogs = (0..2)
+            .map(|_| {
+                let stop = std::sync::Arc::clone(&stop);
+                std::thread::spawn(move || {
+                    let mut x = 0u64;
+                    while !stop.load(Ordering::Relaxed) {
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
+                        );
+                    }
+                })
             })
-        })
-        .collect();
-    print_load("hogs running");
+            .collect();
+        Load::Hogs(stop, hogs)
+    }
+
+    /// `stress-ng --cpu 2`, or why it cannot run.
+    fn stress_ng() -> Result<Self, String> {
+        Process::new("stress-ng")
+            .args(["--cpu", "2", "--quiet"])
+            .stdout(Stdio::null())
+            .spawn()
+            .map(Load::StressNg)
+            .map_err(|e| format!("stress-ng --cpu 2 cannot be started: {e}"))
+    }
+
+    fn label(&self) -> &'static str {
+        match self {
+            Load::Hogs(..) => "under two CPU hogs",
+            Load::StressNg(_) => "under stress-ng --cpu 2",
+        }
+    }
+
+    fn stop(self) {
+        match self {
+            Load::Hogs(stop, hogs) => {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                for hog in hogs {
+                    let _ = hog.join();
+                }
+            }
+            // SIGTERM to the stress-ng this bench started: its workers
+            // end with it.
+            Load::StressNg(mut child) => {
+                terminate(&mut child);
+            }
+        }
+    }
+}
+
+/// Realtime under a CPU load on both cores, without and with real-time
+/// scheduling.
+fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers, stress_ng: bool) {
+    let load = if stress_ng {
+        match Load::stress_ng() {
+            Ok(load) => load,
+            Err(why) => {
+                println!("RT comparison skipped: {why}");
+                return;
+            }
+        }
+    } else {
+        Load::hogs()
+    };
+    let label = load.label();
+    print_load(label);
     let plain = realtime_with(dir, samples, BIN, false, &[]);
     let rt_args = ["--realtime-priority", priority, "--lock-memory"];
     let scheduled = realtime_with(dir, samples, BIN, false, &rt_args);
-    stop.store(true, Ordering::Relaxed);
-    for hog in hogs {
-        let _ = hog.join();
-    }
-    println!("| under two CPU hogs | p50 µs | p99 µs | max µs | overruns |");
+    print_load("end of the RT comparison");
+    load.stop();
+    println!("| {label} | p50 µs | p99 µs | max µs | overruns |");
     println!("|---|---|---|---|---|");
     println!(
         "| baseline ping-pong (no hogs) | {:.1} | {:.1} | {:.1} | — |",
@@ -345,6 +422,26 @@ fn realtime_with(
     let _ = std::fs::remove_file(&stats_path);
     let scenario_arg = scenario.to_str().unwrap();
     let mcap = dir.join(format!("{run_id}.mcap"));
+    // Only this build has --timeline (a --compare build may not).
+    let timeline_dir = (bin == BIN && TIMELINE.load(std::sync::atomic::Ordering::Relaxed))
+        .then(|| dir.join(format!("timeline-{run_id}")));
+    let timeline_file = |role: &str| -> Vec<String> {
+        timeline_dir
+            .iter()
+            .flat_map(|d| {
+                let file = d.join(format!("{role}.csv"));
+                ["--timeline".to_string(), file.to_str().unwrap().to_string()]
+            })
+            .collect()
+    };
+    if let Some(d) = &timeline_dir {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    let (recorder_timeline, controller_timeline, plant_timeline) = (
+        timeline_file("recorder"),
+        timeline_file("controller"),
+        timeline_file("plant"),
+    );
     let mut recorder = with_recorder.then(|| {
         spawn_bin(
             bin,
@@ -357,7 +454,10 @@ fn realtime_with(
                 mcap.to_str().unwrap(),
                 "--scenario",
                 scenario_arg,
-            ],
+            ]
+            .into_iter()
+            .chain(recorder_timeline.iter().map(String::as_str))
+            .collect::<Vec<_>>(),
         )
     });
     if recorder.is_some() {
@@ -371,6 +471,7 @@ fn realtime_with(
         scenario_arg,
     ];
     controller_args.extend_from_slice(extra);
+    controller_args.extend(controller_timeline.iter().map(String::as_str));
     let mut controller = spawn_bin(bin, &controller_args);
     let stats_arg = stats_path.to_str().unwrap();
     let mut plant_args = vec![
@@ -384,6 +485,7 @@ fn realtime_with(
         stats_arg,
     ];
     plant_args.extend_from_slice(extra);
+    plant_args.extend(plant_timeline.iter().map(String::as_str));
     let mut plant = spawn_bin(bin, &plant_args);
     let started = Instant::now();
     let controller_pid = controller.id().to_string();
@@ -397,6 +499,12 @@ fn realtime_with(
     terminate(&mut controller);
     if let Some(recorder) = recorder.as_mut() {
         terminate(recorder);
+    }
+    if let Some(d) = &timeline_dir {
+        match shared::timeline::report::Timeline::read_dir(d) {
+            Ok(timeline) => print!("  timeline ({}):\n{}", d.display(), timeline.text(5)),
+            Err(error) => println!("  timeline: {error}"),
+        }
     }
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats_path).ok()?).ok()?;

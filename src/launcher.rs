@@ -135,11 +135,16 @@ where
     prepare_run_files(&args.output_dir, &files, &scenario)?;
     warn_about_file_size_limit();
 
+    if let Some(dir) = &args.timeline {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| exit::bad_input(format!("--timeline {}: {e}", dir.display())))?;
+    }
     let node = create_run_node(&scenario.run_id, "launcher")?;
     let common = |role: &str| -> Vec<String> {
         let mut v = vec![role.to_string(), "--run-id".into(), scenario.run_id.clone()];
         v.extend(["--scenario".into(), path_arg(&files.scenario)]);
         v.extend(args.realtime_args_of(role));
+        v.extend(args.timeline_args_of(role));
         v
     };
     let mut recorder_args = vec!["recorder".to_string(), "record".into()];
@@ -147,6 +152,7 @@ where
     recorder_args.extend(["--output".into(), path_arg(&files.mcap)]);
     recorder_args.extend(["--scenario".into(), path_arg(&files.scenario)]);
     recorder_args.extend(args.realtime_args_of("recorder"));
+    recorder_args.extend(args.timeline_args_of("recorder"));
     // Subscribers that exist already (tools, tests) must not be mistaken
     // for the recorder.
     let (others, _) = port_counts::<StateSample>(&node, &names.state, &STATE_QOS)?;

@@ -50,6 +50,27 @@ pub enum Role {
     Replay(replay::ReplayArgs),
     /// Drive a plant through the contract's rules and print a pass/fail table (docs/plant-contract.md).
     Conformance(conformance::ConformanceArgs),
+    /// Join the per-sample timeline files of a run (`--timeline`) and print where the time went (docs/ipc.md).
+    Timeline(TimelineArgs),
+}
+
+/// Flags of `timeline`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TimelineArgs {
+    /// The directory of the run's timeline files (`run --timeline DIR`, or
+    /// `plant --timeline DIR/plant.csv` and `controller --timeline
+    /// DIR/controller.csv`).
+    pub dir: std::path::PathBuf,
+    /// How many of the slowest samples to list.
+    #[arg(long, default_value_t = 10)]
+    pub worst: usize,
+}
+
+/// `minmax-mpc timeline DIR`: the joined report.
+fn timeline_report(args: &TimelineArgs) -> anyhow::Result<ExitCode> {
+    let timeline = shared::timeline::report::Timeline::read_dir(&args.dir)?;
+    print!("{}", timeline.text(args.worst));
+    Ok(ExitCode::SUCCESS)
 }
 
 impl Role {
@@ -66,7 +87,7 @@ impl Role {
             Role::Recorder(args) => {
                 matches!(args.command, recorder::cli::RecorderCommand::Record(_))
             }
-            Role::Sim(_) | Role::Experiments(_) => false,
+            Role::Sim(_) | Role::Experiments(_) | Role::Timeline(_) => false,
         }
     }
 }
@@ -97,7 +118,9 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
             recorder::cli::RecorderCommand::Layout { model } => Ok(model.clone()),
             _ => Ok(None),
         },
-        Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => Ok(None),
+        Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) | Role::Timeline(_) => {
+            Ok(None)
+        }
     }
 }
 
@@ -232,6 +255,7 @@ where
         Role::Experiments(args) if unicycle => experiments::run(args),
         Role::Replay(args) if unicycle => replay::run(args),
         Role::Conformance(args) if unicycle => conformance::run(args),
+        Role::Timeline(args) => timeline_report(&args),
         Role::Experiments(_) | Role::Replay(_) | Role::Conformance(_) => {
             Err(exit::bad_input(format!(
                 "model '{}': this role is not generic over the model yet (the unicycle's only)",

@@ -27,6 +27,11 @@ pub struct ControllerArgs {
     /// Solver threads (`1..=64`; overrides the scenario's `threads`).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Write a per-sample timeline (CLOCK_MONOTONIC stamps of wake, decide
+    /// and send, marked listings and events) as CSV here at the end
+    /// (`minmax-mpc timeline DIR` joins it with the plant's).
+    #[arg(long, value_name = "FILE")]
+    pub timeline: Option<PathBuf>,
     /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
     #[command(flatten)]
     pub realtime: shared::realtime::RealtimeArgs,
@@ -74,6 +79,10 @@ where
     if let Some(threads) = args.threads {
         scenario.threads = threads;
     }
+    if let Some(path) = &args.timeline {
+        let samples = (scenario.t_max / announcement.delta_s).ceil() as u64;
+        shared::timeline::enable(path, shared::timeline::capacity_for(samples))?;
+    }
     let policy = Policy::<D, N, M, P>::new(model.clone(), policy_config(&scenario))
         .map_err(|e| BadInput(format!("policy: {e}")))?;
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
@@ -89,6 +98,9 @@ where
         Liveness::new(&node, &scenario.run_id).in_background(),
         announcement,
     );
-    controller.run()?;
+    let ran = controller.run();
+    // Written whatever the outcome: a failed run's timeline says most.
+    shared::timeline::finish()?;
+    ran?;
     Ok(ExitCode::SUCCESS)
 }

@@ -41,6 +41,11 @@ pub struct PlantArgs {
     /// samples).
     #[arg(long)]
     pub ignore_target: bool,
+    /// Write a per-sample timeline (CLOCK_MONOTONIC stamps of publish and
+    /// receive, marked listings and events) as CSV here at the end
+    /// (`minmax-mpc timeline DIR` joins it with the controller's).
+    #[arg(long, value_name = "FILE")]
+    pub timeline: Option<PathBuf>,
     /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
     #[command(flatten)]
     pub realtime: shared::realtime::RealtimeArgs,
@@ -96,8 +101,14 @@ where
     };
     let start = model.normalize_state(&x0);
     let simulator = Simulator::<Mo, N, M, P>::new(model.clone(), disturbance, start);
-    let stats =
-        run_plant_with(&scenario, simulator, model, &options).context("running the plant")?;
+    if let Some(path) = &args.timeline {
+        let samples = (scenario.t_max / model.sampling_interval()).ceil() as u64;
+        shared::timeline::enable(path, shared::timeline::capacity_for(samples))?;
+    }
+    let stats = run_plant_with(&scenario, simulator, model, &options);
+    // Written whatever the outcome: a failed run's timeline says most.
+    shared::timeline::finish()?;
+    let stats = stats.context("running the plant")?;
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats)?;
         std::fs::write(path, text)

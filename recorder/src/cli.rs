@@ -102,6 +102,12 @@ pub struct RecordArgs {
     /// either signal finishes the file at any time.
     #[arg(long, allow_negative_numbers = true)]
     pub linger_s: Option<f64>,
+    /// Write a timeline (CLOCK_MONOTONIC stamps of each state sample taken
+    /// in, marked file writes and listings) as CSV here at the end
+    /// (`minmax-mpc timeline DIR` joins it with the plant's and the
+    /// controller's).
+    #[arg(long, value_name = "FILE")]
+    pub timeline: Option<PathBuf>,
 }
 
 /// Runs the `recorder` for `model`: `scene` says whether its recordings
@@ -194,6 +200,11 @@ fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow:
         }
     };
 
+    if let Some(path) = &args.timeline {
+        // δ is the model's when the scenario gives none: assume 1 ms.
+        let samples = (scenario.t_max / scenario.delta.unwrap_or(1e-3)).ceil() as u64;
+        shared::timeline::enable(path, shared::timeline::capacity_for(samples))?;
+    }
     let (segment, output) = if args.continue_run {
         metadata::next_segment(&args.output)
     } else {
@@ -259,6 +270,9 @@ fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow:
 
     let linger = args.linger_s.map(Duration::from_secs_f64);
     let outcome = subscriptions.run(&mut recording, linger);
+    if let Err(error) = shared::timeline::finish() {
+        eprintln!("warning: {error}");
+    }
     let counts = *recording.service_counts();
     // The file is finished before the `stopping` event goes out, so that
     // the event says whether the recording is whole: the launcher reports

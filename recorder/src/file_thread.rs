@@ -136,8 +136,12 @@ impl FileThread {
                         .unwrap_or_else(|poisoned| poisoned.into_inner())
                         .is_some();
                     if !failed {
-                        if let Err(error) = target.write_all(&buffer).and_then(|()| target.flush())
-                        {
+                        let written = shared::timeline::span(
+                            shared::timeline::Stage::FlushBegin,
+                            shared::timeline::Stage::FlushEnd,
+                            || target.write_all(&buffer).and_then(|()| target.flush()),
+                        );
+                        if let Err(error) = written {
                             *thread_failure
                                 .lock()
                                 .unwrap_or_else(|poisoned| poisoned.into_inner()) =

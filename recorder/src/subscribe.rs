@@ -269,6 +269,7 @@ impl Subscriptions {
         self.state.drain(|sample| {
             saw_final |= sample.has(state_flags::FINAL);
             newest = Some(newest.map_or(sample.sequence, |n| n.max(sample.sequence)));
+            shared::timeline::stamp(shared::timeline::Stage::RecorderReceive, sample.sequence);
             recording.on_state(sample, Instant::now())
         })?;
         self.command

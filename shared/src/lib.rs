@@ -22,7 +22,9 @@
 //! * [`exit`]: the exit codes of every process;
 //! * [`rng`]: the seeded generator (SplitMix64) of the simulated
 //!   disturbance and of the tests;
-//! * [`realtime`]: real-time scheduling options of a role process.
+//! * [`realtime`]: real-time scheduling options of a role process;
+//! * [`timeline`]: the opt-in per-sample timeline of the loop's stages
+//!   (`--timeline`), and the report that joins the processes' files.
 //!
 //! The model math ([`model`], [`integrate`], [`unicycle`], [`angle`],
 //! [`disturbance`]) is pure and allocation-free: the solver calls it in its
@@ -40,4 +42,5 @@ pub mod model;
 pub mod realtime;
 pub mod rng;
 pub mod scenario;
+pub mod timeline;
 pub mod unicycle;

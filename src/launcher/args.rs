@@ -109,6 +109,11 @@ pub struct RunArgs {
     /// plant, controller, recorder).
     #[arg(long, value_name = "ROLE=K", value_parser = parse_role_cpu)]
     pub cpu: Vec<(String, usize)>,
+    /// Write each process's per-sample timeline into this directory
+    /// (`plant.csv`, `controller.csv`, `recorder.csv`; join them with
+    /// `minmax-mpc timeline DIR`).
+    #[arg(long, value_name = "DIR")]
+    pub timeline: Option<PathBuf>,
 }
 
 /// Merges defaults, the config file and the flags for the unicycle, and
@@ -282,6 +287,20 @@ fn parse_role_cpu(text: &str) -> Result<(String, usize), String> {
 }
 
 impl RunArgs {
+    /// `--timeline DIR/<role>.csv` for `role` if `--timeline DIR` was given.
+    pub fn timeline_args_of(&self, role: &str) -> Vec<String> {
+        self.timeline
+            .iter()
+            .flat_map(|dir| {
+                let file = dir.join(format!("{role}.csv"));
+                [
+                    "--timeline".to_string(),
+                    file.to_string_lossy().into_owned(),
+                ]
+            })
+            .collect()
+    }
+
     /// The real-time flags to pass on to `role`.
     pub fn realtime_args_of(&self, role: &str) -> Vec<String> {
         let scheduled = role == "plant" || role == "controller";

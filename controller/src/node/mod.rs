@@ -342,6 +342,7 @@ where
         let mut pending_at = None;
         while let Some((sample, origin)) = self.ports.state.receive_with_origin()? {
             let received = Instant::now();
+            shared::timeline::stamp(shared::timeline::Stage::Wake, sample.sequence);
             self.last_arrival = Some(received);
             self.stalled = false;
             self.final_seen |= sample.has(shared::contract::state_flags::FINAL);
@@ -425,6 +426,7 @@ where
     fn send_command(&mut self, mut command: Command, received: Instant) -> Result<(), PortIoError> {
         command.command_sequence = self.commands_sent;
         command.compute_time_us = received.elapsed().as_secs_f64() * 1e6;
+        shared::timeline::stamp(shared::timeline::Stage::Send, command.answers_sequence);
         self.ports.command.send(command)?;
         self.commands_sent += 1;
         self.last_answer = Some((
@@ -471,7 +473,9 @@ where
 
     fn decide(&mut self, sample: &StateSample, received: Instant) -> Result<(), PortIoError> {
         let x = screen::state_of(self.intake.model(), sample);
-        match self.policy.decide(&x) {
+        let decided = self.policy.decide(&x);
+        shared::timeline::stamp(shared::timeline::Stage::Decide, sample.sequence);
+        match decided {
             Ok(decision) => {
                 let command = Command::apply(sample.sequence, decision.control.as_slice())
                     .unwrap_or_else(|_| {
@@ -494,14 +498,11 @@ where
     fn event(&self, level: EventLevel, code: EventCode, time_s: f64, sequence: u64, text: &str) {
         // An event that cannot be published is dropped: it must not stop
         // the controller from answering samples.
-        let _ = self.ports.events.send(Event::new(
-            EventSource::Controller,
-            level,
-            code,
-            time_s,
-            sequence,
-            text,
-        ));
+        use shared::timeline::{span, Stage};
+        span(Stage::EventBegin, Stage::EventEnd, || {
+            let event = Event::new(EventSource::Controller, level, code, time_s, sequence, text);
+            let _ = self.ports.events.send(event);
+        });
     }
 }
 

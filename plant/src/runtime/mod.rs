@@ -457,6 +457,7 @@ where
         };
         sample.state[..N].copy_from_slice(x.as_slice());
         self.sent_at = self.clock.now();
+        shared::timeline::stamp(shared::timeline::Stage::Publish, self.k);
         self.io.send_state(sample)?;
         self.stats.samples += 1;
         self.stats.t_final_s = sample.time_s;
@@ -552,8 +553,11 @@ where
 
     /// Publishes an event about the current sample (best effort).
     pub fn event(&mut self, level: EventLevel, code: EventCode, text: &str) {
-        let event = Event::new(EventSource::Plant, level, code, self.time_s(), self.k, text);
-        self.io.send_event(event);
+        use shared::timeline::{span, Stage};
+        span(Stage::EventBegin, Stage::EventEnd, || {
+            let event = Event::new(EventSource::Plant, level, code, self.time_s(), self.k, text);
+            self.io.send_event(event);
+        });
     }
 
     /// Mutable counters.
@@ -569,6 +573,7 @@ where
     /// Records the latency of the first command answering the current
     /// sample (from its publication to now).
     pub fn record_latency(&mut self, compute_us: f64) {
+        shared::timeline::stamp(shared::timeline::Stage::Receive, self.k);
         let round_trip = self.clock.now().saturating_sub(self.sent_at);
         self.latencies
             .push(round_trip.as_secs_f64() * 1e6, compute_us);

@@ -156,6 +156,18 @@ struct Snapshot {
 /// Lists the nodes of run `run_id` other than `own_id`, removing dead
 /// peers' stale resources on the way.
 fn list_run_nodes(config: &Config, run_id: &str, own_id: u128) -> Result<Snapshot, LivenessError> {
+    crate::timeline::span(
+        crate::timeline::Stage::ListingBegin,
+        crate::timeline::Stage::ListingEnd,
+        || list_run_nodes_now(config, run_id, own_id),
+    )
+}
+
+fn list_run_nodes_now(
+    config: &Config,
+    run_id: &str,
+    own_id: u128,
+) -> Result<Snapshot, LivenessError> {
     let taken = Instant::now();
     let mut alive = Vec::new();
     let mut dead_views = Vec::new();
