@@ -121,26 +121,6 @@ fn open_event(
 
 impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
     fn open(node: &Node<ipc::Service>, name: &str, qos: &Qos) -> Result<Self, SubscribeError> {
-        Self::open_as(node, name, qos, None)
-    }
-
-    /// As an observer of the state topic: its listener is named
-    /// `OBSERVER_LISTENER`, so a plant may wake it after the controller's
-    /// answer (the recorder must never delay a command).
-    fn open_observer(
-        node: &Node<ipc::Service>,
-        name: &str,
-        qos: &Qos,
-    ) -> Result<Self, SubscribeError> {
-        Self::open_as(node, name, qos, Some(ports::OBSERVER_LISTENER))
-    }
-
-    fn open_as(
-        node: &Node<ipc::Service>,
-        name: &str,
-        qos: &Qos,
-        listener_name: Option<&str>,
-    ) -> Result<Self, SubscribeError> {
         let port_error = |port, error: &dyn Debug| SubscribeError::Port {
             port,
             service: name.to_string(),
@@ -150,13 +130,10 @@ impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
             .subscriber_builder()
             .create()
             .map_err(|e| port_error("subscriber", &e))?;
-        let event = open_event(node, name, qos)?;
-        let mut builder = event.listener_builder();
-        if let Some(listener_name) = listener_name {
-            let port_name = PortName::new(listener_name).map_err(|e| port_error("listener", &e))?;
-            builder = builder.name(&port_name);
-        }
-        let listener = builder.create().map_err(|e| port_error("listener", &e))?;
+        let listener = open_event(node, name, qos)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", &e))?;
         Ok(Self {
             subscriber,
             listener,
@@ -262,7 +239,7 @@ impl Subscriptions {
         Ok(Self {
             progress,
             progress_sent: Cell::new(None),
-            state: Subscription::open_observer(&node, &names.state, &STATE_QOS)?,
+            state: Subscription::open(&node, &names.state, &STATE_QOS)?,
             command: Subscription::open(&node, &names.command, &COMMAND_QOS)?,
             diagnostics: Subscription::open(&node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
             ground_truth: Subscription::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS)?,

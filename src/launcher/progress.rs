@@ -106,8 +106,7 @@ impl<'a> Progress<'a> {
         quiet: bool,
     ) -> Result<Self, PortOpenError> {
         Ok(Self {
-            // An observer: a plant may wake it after the controller's answer.
-            state: Receiver::open_observer(node, &names.state, &STATE_QOS)?,
+            state: Receiver::open(node, &names.state, &STATE_QOS)?,
             diagnostics: Receiver::open(node, &names.diagnostics, &DIAGNOSTICS_QOS)?,
             events: Receiver::open(node, &names.events, &EVENTS_QOS)?,
             commands: Receiver::open(node, &names.command, &COMMAND_QOS)?,

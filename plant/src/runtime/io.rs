@@ -64,11 +64,6 @@ pub trait ContractIo {
         let _ = (k, time_s);
         true
     }
-    /// Wakes the observers (recorder, launcher) of the last state sample,
-    /// whose wake-up [`send_state`](Self::send_state) left until the
-    /// sample's answer arrived (see `OBSERVER_LISTENER` in
-    /// `shared::contract::ports`).
-    fn wake_observers(&mut self) {}
 }
 
 /// The plant's ports.
@@ -153,12 +148,7 @@ impl<'a> IpcIo<'a> {
 
 impl ContractIo for IpcIo<'_> {
     fn send_state(&mut self, sample: StateSample) -> Result<(), PortIoError> {
-        // The controller first; the observers once the answer is in.
-        self.ports.state.send_observers_later(sample)
-    }
-
-    fn wake_observers(&mut self) {
-        self.ports.state.notify_observers();
+        self.ports.state.send(sample)
     }
 
     fn send_ground_truth(&mut self, truth: GroundTruth) -> Result<(), PortIoError> {
@@ -237,8 +227,6 @@ impl ContractIo for IpcIo<'_> {
 
     fn hold_for_recorder(&mut self, k: u64, time_s: f64) -> bool {
         use shared::contract::backpressure::{must_wait, RECORDER_STALL};
-        // A recorder this plant waits for must have been woken.
-        self.ports.state.notify_observers();
         if self.recorder.receiver.is_none() {
             // Opened on first use; a plant that cannot open it runs as
             // before (no recorder can be attached through it either).

@@ -467,8 +467,6 @@ where
         let Some(outcome) = outcome else {
             return Ok(Published::Sample);
         };
-        // The final sample's observers are not kept waiting for its answer.
-        self.io.wake_observers();
         self.stats.outcome = outcome;
         let code = match outcome {
             Outcome::Reached => EventCode::TargetReached,
@@ -576,7 +574,6 @@ where
     /// sample (from its publication to now).
     pub fn record_latency(&mut self, compute_us: f64) {
         shared::timeline::stamp(shared::timeline::Stage::Receive, self.k);
-        self.io.wake_observers();
         let round_trip = self.clock.now().saturating_sub(self.sent_at);
         self.latencies
             .push(round_trip.as_secs_f64() * 1e6, compute_us);
@@ -597,7 +594,6 @@ where
         self.stats.wall_s = self.clock.now().saturating_sub(self.started).as_secs_f64();
         self.stats.cpu_s = crate::stats::process_cpu_seconds();
         self.latencies.summarize_into(&mut self.stats, raw);
-        self.io.wake_observers();
         let text = summary_text(&self.stats);
         self.event(EventLevel::Info, EventCode::Stopping, &text);
         if self.stats.outcome != Outcome::Interrupted {

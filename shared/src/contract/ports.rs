@@ -388,20 +388,6 @@ pub fn open_event(
     })
 }
 
-/// The port name an observer — a reader of a topic that is not the
-/// controller: the recorder, the launcher, a viewer — gives its listener.
-/// A plant may wake these listeners after the sample's answer instead of
-/// with the sample ([`Sender::send_observers_later`]), so they never
-/// compete with the controller for a core while it decides; a listener of
-/// any other name (or none) is woken at once. Optional on both sides: a
-/// plant that notifies everyone at once, or an observer with an unnamed
-/// listener, works as before (`docs/plant-contract.md`).
-pub const OBSERVER_LISTENER: &str = "observer";
-
-fn is_observer(name: &PortName) -> bool {
-    name.as_str() == OBSERVER_LISTENER
-}
-
 /// Publisher plus notifier of one topic.
 #[derive(Debug)]
 pub struct Sender<T: Debug + ZeroCopySend + Copy + 'static> {
@@ -409,8 +395,6 @@ pub struct Sender<T: Debug + ZeroCopySend + Copy + 'static> {
     factory: PubSubFactory<ipc::Service, T, ()>,
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
-    /// A sample went out whose observers have not been woken yet.
-    observers_pending: std::sync::atomic::AtomicBool,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
@@ -437,55 +421,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
             factory,
             publisher,
             notifier,
-            observers_pending: std::sync::atomic::AtomicBool::new(false),
         })
-    }
-
-    /// Publishes `value` and wakes every listener except the observers'
-    /// ([`OBSERVER_LISTENER`]), whose wake-up waits for
-    /// [`Sender::notify_observers`] (observers still pending from an
-    /// earlier sample are woken first).
-    pub fn send_observers_later(&self, value: T) -> Result<(), PortIoError> {
-        self.notify_observers();
-        self.publisher
-            .send_copy(value)
-            .map_err(|e| PortIoError::Send {
-                name: self.name.clone(),
-                reason: reason(e),
-            })?;
-        let mut failed = None;
-        let mut deferred = false;
-        self.notifier.for_each_listener(|listener, details| {
-            if is_observer(&details.listener_name) {
-                deferred = true;
-            } else if let Err(source) = listener.notify() {
-                failed.get_or_insert(source);
-            }
-            CallbackProgression::Continue
-        });
-        self.observers_pending.store(deferred, Ordering::Relaxed);
-        match failed {
-            Some(source) => Err(PortIoError::Notify {
-                name: self.name.clone(),
-                source,
-            }),
-            None => Ok(()),
-        }
-    }
-
-    /// Wakes the observers of the last [`Sender::send_observers_later`]
-    /// (nothing if none are pending). Best effort: an observer that cannot
-    /// be woken reads the sample at its next wake-up.
-    pub fn notify_observers(&self) {
-        if !self.observers_pending.swap(false, Ordering::Relaxed) {
-            return;
-        }
-        self.notifier.for_each_listener(|listener, details| {
-            if is_observer(&details.listener_name) {
-                let _ = listener.notify();
-            }
-            CallbackProgression::Continue
-        });
     }
 
     /// Publishes `value` (a copy into shared memory) and wakes the listeners.
@@ -545,22 +481,6 @@ pub struct Receiver<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// Opens the topic `name` for receiving.
     pub fn open(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
-        Self::open_as(node, name, qos, None)
-    }
-
-    /// Opens the topic `name` for receiving as an observer: its listener is
-    /// named [`OBSERVER_LISTENER`], so a plant may wake it after the
-    /// controller's answer.
-    pub fn open_observer(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
-        Self::open_as(node, name, qos, Some(OBSERVER_LISTENER))
-    }
-
-    fn open_as(
-        node: &IpcNode,
-        name: &str,
-        qos: &Qos,
-        listener_name: Option<&str>,
-    ) -> Result<Self, PortOpenError> {
         let factory = open_pubsub::<T>(node, name, qos)?;
         let port = |port: &'static str, e: &dyn Debug| PortOpenError::Port {
             port,
@@ -571,13 +491,10 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
             .subscriber_builder()
             .create()
             .map_err(|e| port("subscriber", &e))?;
-        let event = open_event(node, name, qos)?;
-        let mut builder = event.listener_builder();
-        if let Some(listener_name) = listener_name {
-            let port_name = PortName::new(listener_name).map_err(|e| port("listener", &e))?;
-            builder = builder.name(&port_name);
-        }
-        let listener = builder.create().map_err(|e| port("listener", &e))?;
+        let listener = open_event(node, name, qos)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port("listener", &e))?;
         Ok(Self {
             name: name.to_string(),
             factory,
@@ -685,51 +602,5 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// The service name.
     pub fn name(&self) -> &str {
         &self.name
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::contract::{ServiceNames, StateSample, STATE_QOS};
-
-    /// Whether a notification was waiting on a receiver's listener (taken).
-    fn woken<T: Debug + ZeroCopySend + Copy + 'static>(receiver: &Receiver<T>) -> bool {
-        let mut any = false;
-        let _ = receiver.listener.try_wait(|_| any = true);
-        any
-    }
-
-    /// `send_observers_later` wakes the controller's (unnamed) listener at
-    /// once and an observer's only at `notify_observers`, once.
-    #[test]
-    fn observers_are_woken_after_the_others_and_once() {
-        let names = ServiceNames::new(&format!("observers-{}", std::process::id())).unwrap();
-        let node = create_node("observer-test").unwrap();
-        let observer =
-            Receiver::<StateSample>::open_observer(&node, &names.state, &STATE_QOS).unwrap();
-        let controller = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-        let plant = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-        let sample = StateSample::new(0, 0.0, &[0.0; 3], 0).unwrap();
-        plant.send_observers_later(sample).unwrap();
-        assert!(woken(&controller));
-        assert!(!woken(&observer), "the observer was woken with the sample");
-        plant.notify_observers();
-        assert!(woken(&observer));
-        plant.notify_observers();
-        assert!(!woken(&observer), "woken twice for one sample");
-        // Both read the sample; an unanswered sample's observers are woken
-        // before the next one goes out.
-        assert!(observer.receive().unwrap().is_some());
-        assert!(controller.receive().unwrap().is_some());
-        plant.send_observers_later(sample).unwrap();
-        assert!(woken(&controller));
-        plant.send_observers_later(sample).unwrap();
-        assert!(woken(&observer));
-        assert!(woken(&controller));
-        assert!(!woken(&observer));
-        // `send` (every listener at once) is unchanged.
-        plant.send(sample).unwrap();
-        assert!(woken(&observer) && woken(&controller));
     }
 }
