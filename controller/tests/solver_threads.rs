@@ -91,6 +91,43 @@ fn the_strong_adversary_gives_the_same_results_on_any_thread_count() {
     assert_same(SolverSettings::strong_adversary(2), 200, 2);
 }
 
+/// The strong adversary searches the first controls in the order of a
+/// nominal guess of the winner (so the budgets prune more); the result is
+/// the natural order's bit for bit. On 60 cold states with `N_c = 2`, on 1
+/// and 2 threads, both orders return the same bits; the guess order does
+/// change the work (the step counts differ on some states), so the switch
+/// is not a no-op.
+#[test]
+fn the_strong_adversarys_guess_order_gives_the_natural_orders_results() {
+    let states = random_states(60, 41, 1.0);
+    let guessed = SolverSettings::strong_adversary(2);
+    assert!(!guessed.natural_order);
+    let natural = SolverSettings {
+        natural_order: true,
+        ..guessed.clone()
+    };
+    let mut work_differs = 0;
+    for threads in [1, 2] {
+        let solvers = [&guessed, &natural].map(|settings| {
+            let settings = SolverSettings {
+                threads,
+                ..settings.clone()
+            };
+            Solver::new(model(), settings).unwrap()
+        });
+        let [mut by_guess, mut in_order] = solvers;
+        for (i, x) in states.iter().enumerate() {
+            by_guess.reset_warm_start();
+            in_order.reset_warm_start();
+            let a = by_guess.solve(x, None).unwrap().clone();
+            let b = in_order.solve(x, None).unwrap();
+            assert_eq!(bits(&a), bits(b), "threads = {threads}, state {i} {x:?}");
+            work_differs += usize::from(a.counts.steps != b.counts.steps);
+        }
+    }
+    assert!(work_differs > 0, "the natural order did the same work");
+}
+
 #[test]
 fn the_default_adversary_gives_the_same_results_on_any_thread_count() {
     assert_same(SolverSettings::default_adversary(1), 200, 3);

@@ -41,6 +41,9 @@ pub(crate) struct Context<D, const N: usize, const M: usize, const P: usize> {
     pub margin: f64,
     /// Bound on `|Λ|` entries in the LP.
     pub lambda_bound: f64,
+    /// Never reorder the first controls by a guess (the test switch
+    /// [`SolverSettings::natural_order`]).
+    pub natural_order: bool,
 }
 
 /// `n` equal parts of `0..len` as `n + 1` boundaries.
@@ -116,6 +119,7 @@ where
             tail_len,
             margin: settings.sign_margin,
             lambda_bound: settings.lambda_bound,
+            natural_order: settings.natural_order,
         }
     }
 

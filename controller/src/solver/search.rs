@@ -329,7 +329,7 @@ where
 pub(crate) fn reorders<D, const N: usize, const M: usize, const P: usize>(
     ctx: &Context<D, N, M, P>,
 ) -> bool {
-    !ctx.segment_bounds.is_empty() && stage_two_exact(ctx)
+    !ctx.natural_order && !ctx.segment_bounds.is_empty() && stage_two_exact(ctx)
 }
 
 /// Whether the stage-2 search is exact over the scenario set, for either

@@ -59,6 +59,18 @@ pub struct SolverSettings {
     /// for every value (docs/solver.md §4). Default 1.
     #[serde(default = "one_thread")]
     pub threads: usize,
+    /// Search the first controls in their natural order even where the
+    /// strong adversary would take its nominal guess of the winner first
+    /// (a switch for the test that both orders give the same result bit
+    /// for bit; the order only changes how much the budgets prune).
+    /// Default `false`.
+    #[doc(hidden)]
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub natural_order: bool,
+}
+
+fn is_false(value: &bool) -> bool {
+    !*value
 }
 
 fn one_thread() -> usize {
@@ -81,6 +93,7 @@ impl SolverSettings {
         lambda_bound: 1e4,
         enforce_decrease: true,
         threads: 1,
+        natural_order: false,
     };
 
     /// The default adversary: 3 levels per control interval, 4 two-block
