@@ -223,7 +223,7 @@ impl Log {
             time.store(t_ns, Ordering::Relaxed);
             // The tag last: a slot with a tag has its time.
             tag.store(
-                (stage as u64) << SEQUENCE_BITS | (sequence & SEQUENCE_MASK),
+                ((stage as u64) << SEQUENCE_BITS) | (sequence & SEQUENCE_MASK),
                 Ordering::Release,
             );
         }
@@ -244,12 +244,12 @@ pub fn finish() -> Result<Option<PathBuf>, TimelineError> {
     let mut out = std::io::BufWriter::new(file);
     writeln!(out, "stage,sequence,monotonic_ns").map_err(error)?;
     let taken = log.next.load(Ordering::Acquire);
-    for i in 0..taken.min(log.tags.len()) {
-        let tag = log.tags[i].load(Ordering::Acquire);
+    for (tag, time) in log.tags.iter().zip(log.times.iter()).take(taken) {
+        let tag = tag.load(Ordering::Acquire);
         let Some(stage) = Stage::from_code((tag >> SEQUENCE_BITS) as u8) else {
             continue; // a slot being written by another thread right now
         };
-        let t_ns = log.times[i].load(Ordering::Relaxed);
+        let t_ns = time.load(Ordering::Relaxed);
         writeln!(out, "{},{},{t_ns}", stage.name(), tag & SEQUENCE_MASK).map_err(error)?;
     }
     if taken > log.tags.len() {
