@@ -50,6 +50,27 @@ pub enum Role {
     Replay(replay::ReplayArgs),
     /// Drive a plant through the contract's rules and print a pass/fail table (docs/plant-contract.md).
     Conformance(conformance::ConformanceArgs),
+    /// Join the per-sample timeline files of a run (`--timeline`) and print where the time went (docs/ipc.md).
+    Timeline(TimelineArgs),
+}
+
+/// Flags of `timeline`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TimelineArgs {
+    /// The directory of the run's timeline files (`run --timeline DIR`, or
+    /// `plant --timeline DIR/plant.csv` and `controller --timeline
+    /// DIR/controller.csv`).
+    pub dir: std::path::PathBuf,
+    /// How many of the slowest samples to list.
+    #[arg(long, default_value_t = 10)]
+    pub worst: usize,
+}
+
+/// `minmax-mpc timeline DIR`: the joined report.
+fn timeline_report(args: &TimelineArgs) -> anyhow::Result<ExitCode> {
+    let timeline = shared::timeline::report::Timeline::read_dir(&args.dir)?;
+    print!("{}", timeline.text(args.worst));
+    Ok(ExitCode::SUCCESS)
 }
 
 impl Role {
@@ -66,7 +87,7 @@ impl Role {
             Role::Recorder(args) => {
                 matches!(args.command, recorder::cli::RecorderCommand::Record(_))
             }
-            Role::Sim(_) | Role::Experiments(_) => false,
+            Role::Sim(_) | Role::Experiments(_) | Role::Timeline(_) => false,
         }
     }
 }
@@ -99,7 +120,7 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
         },
         Role::Replay(args) => Ok(replay::model_of(args)),
         Role::Experiments(args) => Ok(args.model.clone()),
-        Role::Conformance(_) => Ok(None),
+        Role::Conformance(_) | Role::Timeline(_) => Ok(None),
     }
 }
 
@@ -249,6 +270,7 @@ where
         Role::Experiments(args) => experiments::model::run_for(system, args),
         Role::Replay(args) => replay::run_for(system, args),
         Role::Conformance(args) if unicycle => conformance::run(args),
+        Role::Timeline(args) => timeline_report(&args),
         Role::Conformance(_) => Err(exit::bad_input(format!(
             "model '{}': conformance checks a plant of the unicycle only: its scripted probes are read from the unicycle's motion (u = 0 holds it still, u = (0.3, 0.3) drives straight along its heading), which another model does not have (docs/plant-contract.md, Conformance); check this model's plant with `run --plant external --mode lockstep` against `sim`",
             system.name()

@@ -229,6 +229,7 @@ impl Subscriptions {
         self.state.drain_in_place(|sample, _| {
             saw_final |= sample.has(state_flags::FINAL);
             newest = Some(newest.map_or(sample.sequence, |n| n.max(sample.sequence)));
+            shared::timeline::stamp(shared::timeline::Stage::RecorderReceive, sample.sequence);
             Ok::<_, RunError>(recording.on_state(sample, Instant::now())?)
         })?;
         self.command.drain_in_place(|sample, _| {
