@@ -31,73 +31,20 @@
 mod support;
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use support::{check_recording, file_facts, require_tools, root, temp_dir, view};
+use std::path::Path;
+use support::{require_tools, root, run_three_processes, temp_dir, view_and_check};
 
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
-
-/// Runs the demo (`minmax-mpc run`, default scenario) in `mode`; returns the
-/// recording's path.
-fn run_demo(dir: &Path, mode: &str) -> PathBuf {
-    let run_id = format!("fv-{mode}-{}", std::process::id());
-    let output = Command::new(BIN)
-        .args([
-            "run",
-            "--mode",
-            mode,
-            "--run-id",
-            &run_id,
-            "--json",
-            "--output-dir",
-        ])
-        .arg(dir)
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stderr(Stdio::inherit())
-        .output()
-        .expect("run the demo");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "the {mode} demo failed ({}): {stdout}",
-        output.status
-    );
-    let summary: Value = serde_json::from_str(stdout.trim()).expect("the demo's JSON summary");
-    PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
-}
 
 #[test]
 fn the_demo_recordings_show_every_topic_time_and_plot_in_foxglove() {
     require_tools();
     let dir = temp_dir("demo");
     let layout = root().join("docs/foxglove-layout.json");
-    let recordings = [
-        ("realtime", run_demo(&dir, "realtime")),
-        ("lockstep", run_demo(&dir, "lockstep")),
-    ];
-    let pairs: Vec<(&str, &Path)> = recordings.iter().map(|(n, f)| (*n, f.as_path())).collect();
-    let report = view(&dir, &layout, &pairs);
-    println!(
-        "{}: report {}, screenshots in {}",
-        report["viewer"].as_str().unwrap_or("viewer"),
-        dir.join("viewer-report.json").display(),
-        dir.join("viewer").display()
-    );
-
-    let mut failures = Vec::new();
-    for (name, file) in &recordings {
-        let shown = &report["recordings"][name];
-        println!(
-            "{name}: {} .. {} ({}), {} topics, {} problems, viewed in {} s",
-            shown["startTime"],
-            shown["endTime"],
-            shown["duration"],
-            shown["topics"].as_array().map_or(0, Vec::len),
-            shown["problems"]["badge"],
-            shown["viewSeconds"]
-        );
-        failures.extend(check_recording(name, shown, &file_facts(file), &layout));
-    }
+    let realtime = run_three_processes(BIN, "realtime", &dir);
+    let lockstep = run_three_processes(BIN, "lockstep", &dir);
+    let recordings: [(&str, &Path); 2] = [("realtime", &realtime), ("lockstep", &lockstep)];
+    let (report, failures) = view_and_check(&dir, &layout, &recordings);
     assert!(
         failures.is_empty(),
         "what Foxglove shows disagrees with the recordings (screenshots in {}):\n{}",

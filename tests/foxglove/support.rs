@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 const VIEWER_SETUP: &str = ".ci/setup.d/20-foxglove-viewer.sh";
 /// The whole viewer run (both recordings) is killed after this.
-const VIEWER_LIMIT: Duration = Duration::from_secs(400);
+const VIEWER_LIMIT: Duration = Duration::from_secs(600);
 
 /// The repository: the nearest ancestor of the test's crate that holds
 /// the harness (the root crate, or an example crate under it).
@@ -74,9 +74,68 @@ pub fn file_facts(file: &Path) -> Value {
     serde_json::from_slice(&output.stdout).expect("mcap_facts.py JSON")
 }
 
+/// Runs `bin run --mode MODE --json` (plant, controller and recorder over
+/// iceoryx2, under a run id of this test process) with its run directory
+/// under `dir`; returns the recording's path.
+pub fn run_three_processes(bin: &str, mode: &str, dir: &Path) -> PathBuf {
+    let run_id = format!("fv-{mode}-{}", std::process::id());
+    let output = Command::new(bin)
+        .args(["run", "--mode", mode, "--run-id", &run_id, "--json"])
+        .arg("--output-dir")
+        .arg(dir)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("run the three processes");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "the {mode} run failed ({}): {stdout}",
+        output.status
+    );
+    let summary: Value = serde_json::from_str(stdout.trim()).expect("the run's JSON summary");
+    PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
+}
+
+/// Opens the recordings in the viewer with `layout`, checks what it shows
+/// of each against the file's own facts ([`check_recording`]) and prints a
+/// line per recording; returns the report and every disagreement.
+pub fn view_and_check(
+    dir: &Path,
+    layout: &Path,
+    recordings: &[(&str, &Path)],
+) -> (Value, Vec<String>) {
+    let facts: Vec<Value> = recordings.iter().map(|(_, f)| file_facts(f)).collect();
+    let report = view(dir, layout, recordings, &facts);
+    println!(
+        "{}: report {}, screenshots in {}",
+        report["viewer"].as_str().unwrap_or("viewer"),
+        dir.join("viewer-report.json").display(),
+        dir.join("viewer").display()
+    );
+    let mut failures = Vec::new();
+    for ((name, _), facts) in recordings.iter().zip(&facts) {
+        let shown = &report["recordings"][name];
+        println!(
+            "{name}: {} .. {} ({}), {} topics, {} problems, plots settled: {} after {} reads, viewed in {} s",
+            shown["startTime"],
+            shown["endTime"],
+            shown["duration"],
+            shown["topics"].as_array().map_or(0, Vec::len),
+            shown["problems"]["badge"],
+            shown["plotsSettled"],
+            shown["plotReads"].as_array().map_or(0, Vec::len),
+            shown["viewSeconds"]
+        );
+        failures.extend(check_recording(name, shown, facts, layout));
+    }
+    (report, failures)
+}
+
 /// Opens the recordings in the viewer with `layout` imported; returns its
-/// report.
-pub fn view(dir: &Path, layout: &Path, recordings: &[(&str, &Path)]) -> Value {
+/// report. `facts` ([`file_facts`], one per recording) give the state
+/// count the viewer waits for before it reads the plots for good.
+pub fn view(dir: &Path, layout: &Path, recordings: &[(&str, &Path)], facts: &[Value]) -> Value {
     let report_path = dir.join("viewer-report.json");
     let mut command = Command::new("node");
     command
@@ -85,6 +144,12 @@ pub fn view(dir: &Path, layout: &Path, recordings: &[(&str, &Path)]) -> Value {
         .arg(layout)
         .arg("--out")
         .arg(dir.join("viewer"));
+    for ((name, _), facts) in recordings.iter().zip(facts) {
+        let states = facts["topics"]["/plant/state"]["count"].as_u64().unwrap_or(0);
+        command
+            .arg("--expect-states")
+            .arg(format!("{name}={states}"));
+    }
     for (name, file) in recordings {
         command.arg(format!("{name}={}", file.display()));
     }

@@ -2,7 +2,19 @@
 // Chromium, imports a layout through the app's own Import button, and reports
 // what the app shows, as a user would read it.
 //
-//   node view-recording.mjs --layout LAYOUT.json --out DIR NAME=FILE.mcap [NAME=FILE.mcap ...]
+//   node view-recording.mjs --layout LAYOUT.json --out DIR [--expect-states NAME=COUNT ...] NAME=FILE.mcap [NAME=FILE.mcap ...]
+//
+// The Plot panels fill progressively: Foxglove preloads a recording in
+// blocks (its BlockLoader, shown as the grey ranges on the timeline), and a
+// plot's data is whatever blocks are in when it is read. A plot read as soon
+// as it has *some* data can miss the last block (52 of 53 state samples).
+// So the plots are read until they have settled: the timeline's loading
+// indicator is gone, two consecutive reads (1 s apart) are identical, and,
+// with --expect-states NAME=COUNT (the file's state count, counted by the
+// caller), every series of a `/plant/state.FIELD` path has COUNT points. If
+// they do not settle within PLOT_SETTLE_MS the last read is reported as it
+// is (with plotsSettled: false), so a sample that is really missing is
+// still reported missing, only later.
 //
 // Prints one JSON object: { viewer, recordings: { NAME: report } }. Each
 // report holds the Data source sidebar (current source, start / end time and
@@ -24,6 +36,8 @@ const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
 const VIEWPORT = { width: 1600, height: 1000 };
 // Where the screenshot for the docs is taken, as a fraction of the timeline.
 const MID_RUN = 0.45;
+// How long the plots may take to settle (see the top of the file).
+const PLOT_SETTLE_MS = 90_000;
 
 const T0 = Date.now();
 /// Progress on stderr (stdout carries the JSON report).
@@ -31,11 +45,15 @@ const progress = (text) => console.error(`[${((Date.now() - T0) / 1000).toFixed(
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 function parseArgs(argv) {
-  const args = { recordings: [] };
+  const args = { recordings: [], expectStates: {} };
   for (let i = 0; i < argv.length; i++) {
     if (argv[i] === "--layout") args.layout = path.resolve(argv[++i]);
     else if (argv[i] === "--out") args.out = path.resolve(argv[++i]);
-    else {
+    else if (argv[i] === "--expect-states") {
+      const [name, count] = (argv[++i] ?? "").split("=");
+      if (!name || !/^\d+$/.test(count ?? "")) throw new Error(`expected --expect-states NAME=COUNT, got '${argv[i]}'`);
+      args.expectStates[name] = Number(count);
+    } else {
       const [name, file] = argv[i].split("=");
       if (!name || !file) throw new Error(`expected NAME=FILE.mcap, got '${argv[i]}'`);
       args.recordings.push({ name, file: path.resolve(file) });
@@ -128,6 +146,8 @@ class Viewer {
     this.server = server;
     this.browser = browser;
     this.recordings = recordings;
+    this.stateSeries = new Set();
+    this.expectStates = {};
   }
 
   async close() {
@@ -165,13 +185,9 @@ class Viewer {
       report.layoutPanels = await page.$$eval('[data-testid^="panel-mouseenter-container "]', (els) =>
         els.map((e) => e.dataset.testid.replace("panel-mouseenter-container ", "")));
 
-      // Plots: wait until the data is in (or give up after 20 s).
-      report.plots = await poll(async () => {
-        const plots = await readPlots(page);
-        return plots.length > 0 && plots.every((p) => Object.values(p.series).some((s) => s.finite > 1))
-          ? plots : undefined;
-      }, 20_000, 1000) ?? await readPlots(page);
-      progress(`${name}: layout imported, plots read`);
+      // Plots: read until they have settled (see the top of the file).
+      Object.assign(report, await readSettledPlots(page, this.stateSeries, this.expectStates[name]));
+      progress(`${name}: layout imported, plots read ${report.plotReads.length} times, settled: ${report.plotsSettled}`);
       await shot("layout-imported");
       report.threeDErrorsAtOpen = await readThreeDErrors(page);
 
@@ -238,6 +254,58 @@ async function installHooks(page, layoutUrl) {
       window.__downloads.push({ name: this.getAttribute("download"), text: blob.text() });
     };
   }, layoutUrl);
+}
+
+/// `panel id \u0000 series label` of every Plot series of the layout whose
+/// path is a simple `/plant/state.FIELD` (one point per state sample).
+function stateSeriesOf(layoutFile) {
+  const layout = JSON.parse(fs.readFileSync(layoutFile, "utf8"));
+  const series = new Set();
+  for (const [id, config] of Object.entries(layout.configById ?? {})) {
+    if (!id.startsWith("Plot!")) continue;
+    for (const { value = "", label } of config.paths ?? []) {
+      if (/^\/plant\/state\.\w+$/.test(value)) series.add(`${id}\u0000${label ?? value}`);
+    }
+  }
+  return series;
+}
+
+/// Whether the timeline still shows Foxglove's loading indicator (the
+/// player is initializing or buffering).
+async function timelineLoading(page) {
+  return page.evaluate(() => document.querySelector('[class*="ProgressPlot-loadingIndicator"]') !== null);
+}
+
+/// Reads the plots until they have settled (see the top of the file) or
+/// PLOT_SETTLE_MS pass. Returns { plots, plotsSettled, plotReads }, where
+/// plotReads is the history: ms since the first read and the points of each
+/// state series, so a report shows how the data came in.
+async function readSettledPlots(page, stateSeries, expectedStates) {
+  const started = Date.now();
+  const reads = [];
+  let previous;
+  for (;;) {
+    const loading = await timelineLoading(page);
+    const plots = await readPlots(page);
+    const key = JSON.stringify(plots);
+    const statePoints = [];
+    for (const plot of plots) {
+      for (const [label, s] of Object.entries(plot.series)) {
+        if (stateSeries.has(`${plot.panel}\u0000${label}`)) statePoints.push(s.points, s.finite);
+      }
+    }
+    reads.push({ ms: Date.now() - started, loading, statePoints });
+    const hasData = plots.length > 0 && plots.every((p) => Object.values(p.series).some((s) => s.finite > 1));
+    const complete = expectedStates === undefined
+      ? statePoints.length > 0 || stateSeries.size === 0
+      : statePoints.length === 2 * stateSeries.size && statePoints.every((n) => n === expectedStates);
+    const settled = !loading && hasData && complete && key === previous;
+    if (settled || Date.now() - started > PLOT_SETTLE_MS) {
+      return { plots, plotsSettled: settled, plotReads: reads };
+    }
+    previous = key;
+    await sleep(1000);
+  }
 }
 
 /// Every Plot panel's data, through its "Download plot data as CSV" button.
@@ -360,6 +428,8 @@ for (const required of [CHROMIUM, STUDIO]) {
   }
 }
 const viewer = await Viewer.start(args.layout);
+viewer.stateSeries = stateSeriesOf(args.layout);
+viewer.expectStates = args.expectStates;
 const recordings = {};
 try {
   for (const { name, file } of args.recordings) {

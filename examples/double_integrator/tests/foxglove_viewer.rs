@@ -17,47 +17,16 @@
 #[path = "../../../tests/foxglove/support.rs"]
 mod support;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
+use support::{require_tools, run_three_processes, temp_dir, view_and_check};
 
 const BIN: &str = env!("CARGO_BIN_EXE_double_integrator");
 
-/// Runs `double_integrator run` in lockstep; returns the recording's path.
-fn run_three_processes(dir: &Path) -> PathBuf {
-    let run_id = format!("fv-di-{}", std::process::id());
-    let output = Command::new(BIN)
-        .args([
-            "run",
-            "--mode",
-            "lockstep",
-            "--run-id",
-            &run_id,
-            "--json",
-            "--output-dir",
-        ])
-        .arg(dir)
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stderr(Stdio::inherit())
-        .output()
-        .expect("run the double integrator");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "the run failed ({}): {stdout}",
-        output.status
-    );
-    let summary: serde_json::Value =
-        serde_json::from_str(stdout.trim()).expect("the run's JSON summary");
-    PathBuf::from(summary["files"]["mcap"].as_str().expect("files.mcap"))
-}
-use support::{check_recording, file_facts, require_tools, temp_dir, view};
-
 #[test]
-#[ignore = "flaky: in one of three fresh-clone runs Foxglove's state plots showed 52 of 53 samples (0 problems); run it with `cargo test --release -p double_integrator --test foxglove_viewer -- --ignored` until the harness waits for the plots to settle"]
 fn a_double_integrator_recording_opens_in_foxglove_with_its_own_layout_and_no_problems() {
     require_tools();
     let dir = temp_dir("double-integrator");
-    let file = run_three_processes(&dir);
+    let file = run_three_processes(BIN, "lockstep", &dir);
     let verify = Command::new(BIN)
         .args(["recorder", "verify"])
         .arg(&file)
@@ -76,19 +45,7 @@ fn a_double_integrator_recording_opens_in_foxglove_with_its_own_layout_and_no_pr
     let layout = dir.join("double_integrator-layout.json");
     std::fs::write(&layout, &output.stdout).expect("write the layout");
 
-    let report = view(&dir, &layout, &[("double_integrator", file.as_path())]);
-    let shown = &report["recordings"]["double_integrator"];
-    println!(
-        "double_integrator: {} .. {} ({}), {} topics, {} problems, viewed in {} s; screenshots in {}",
-        shown["startTime"],
-        shown["endTime"],
-        shown["duration"],
-        shown["topics"].as_array().map_or(0, Vec::len),
-        shown["problems"]["badge"],
-        shown["viewSeconds"],
-        dir.join("viewer").display()
-    );
-    let failures = check_recording("double_integrator", shown, &file_facts(&file), &layout);
+    let (_, failures) = view_and_check(&dir, &layout, &[("double_integrator", &file)]);
     assert!(
         failures.is_empty(),
         "what Foxglove shows disagrees with the recording (screenshots in {}):\n{}",
