@@ -15,3 +15,10 @@ pub mod sim;
 pub mod system;
 
 pub use roles::main_with;
+
+/// What [`model_params!`] expands to needs (serde's derives, through this
+/// crate, so a system's crate does not have to depend on serde).
+#[doc(hidden)]
+pub mod __private {
+    pub use serde;
+}

@@ -8,6 +8,8 @@
 //!   `X`, the running cost `L` — and the design objects of Sections III and V
 //!   (`Θ`, `S`, `W`, `σ_aux`, the bang–bang law `k^Λ`, eq. 8–11);
 //! * [`integrate`]: a generic RK4 one-interval step for any model;
+//! * [`box_set`]: axis-aligned boxes of states (`X`, `Θ`, `X0` of most
+//!   designs): membership, grids, the least value on the boundary;
 //! * [`unicycle`]: the worked example of Section VI, as printed and as
 //!   corrected (see `docs/paper-deviations.md`);
 //! * [`describe`]: a system's component names and units and how it is
@@ -31,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod angle;
+pub mod box_set;
 pub mod contract;
 pub mod describe;
 pub mod disturbance;

@@ -53,12 +53,18 @@ pub struct StepOutcome<const N: usize> {
 /// The system (1) of the paper: `ẋ = f(x, u, d)`, `u ∈ U`, `d ∈ D`, `x ∈ X`,
 /// with running cost `L`.
 pub trait Model<const N: usize, const M: usize, const P: usize> {
-    /// Lower corner of the control box `U`.
-    fn control_min(&self) -> Control<M>;
+    /// Lower corner of the control box `U`. The default: `−control_max`
+    /// (a box symmetric about 0).
+    fn control_min(&self) -> Control<M> {
+        -self.control_max()
+    }
     /// Upper corner of the control box `U`.
     fn control_max(&self) -> Control<M>;
-    /// Lower corner of the disturbance box `D`.
-    fn disturbance_min(&self) -> Disturbance<P>;
+    /// Lower corner of the disturbance box `D`. The default:
+    /// `−disturbance_max` (a box symmetric about 0).
+    fn disturbance_min(&self) -> Disturbance<P> {
+        -self.disturbance_max()
+    }
     /// Upper corner of the disturbance box `D`.
     fn disturbance_max(&self) -> Disturbance<P>;
     /// The vector field `f(x, u, d)`.

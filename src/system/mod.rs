@@ -27,13 +27,18 @@
 //! assert!(registry.get("no-such-model").is_err());
 //! ```
 
+pub mod drawing;
+pub mod params;
 pub mod recording;
 pub mod registry;
 pub mod resolve;
 pub mod unicycle;
 
+pub use drawing::{default_drawing, default_plots};
+pub use params::{require, require_positive, ParamChecks};
 pub use registry::{ModelChoiceError, RegisteredSystem, Registry};
-pub use resolve::{resolve_model, ModelRun};
+pub use resolve::{design_from_toml, resolve_model, ModelRun};
+pub use shared::box_set::BoxSet;
 
 use controller::solver::SolverModel;
 use serde::de::DeserializeOwned;
@@ -74,8 +79,11 @@ pub trait System<const N: usize, const M: usize, const P: usize>: Send + Sync + 
 
     /// The model's name: `model = "NAME"` in scenarios, `--model NAME`.
     fn name(&self) -> &'static str;
-    /// A one-line description (shown by `--model help`).
-    fn summary(&self) -> &'static str;
+    /// A one-line description (shown by `--model help`). The default: the
+    /// name.
+    fn summary(&self) -> &'static str {
+        self.name()
+    }
     /// Names and units of the state components, in order.
     fn state_components(&self) -> [Component; N];
     /// Names and units of the control components.
@@ -96,8 +104,24 @@ pub trait System<const N: usize, const M: usize, const P: usize>: Send + Sync + 
     fn x0_grid(&self, design: &Self::Design) -> Vec<State<N>>;
     /// Why `x0` is not an admissible initial state (outside X0), if it is not.
     fn check_x0(&self, design: &Self::Design, x0: &State<N>) -> Result<(), String>;
-    /// How runs are drawn.
-    fn drawing(&self, design: &Self::Design) -> Drawing;
+    /// `X`, where it is a box (the default [`System::drawing`] draws it).
+    /// The default: `None`, not a box.
+    fn state_box(&self, _design: &Self::Design) -> Option<BoxSet<N>> {
+        None
+    }
+    /// `Θ`, where it is a box (the default [`System::drawing`] draws it).
+    /// The default: `None`, not a box.
+    fn target_box(&self, _design: &Self::Design) -> Option<BoxSet<N>> {
+        None
+    }
+    /// How runs are drawn. The default ([`default_drawing`]): the frame at
+    /// the first two state components (the worst-case prediction is drawn
+    /// the same way), `X` and `Θ` where [`System::state_box`] and
+    /// [`System::target_box`] give boxes, and one plot of the states and
+    /// one of the controls with the disturbances ([`default_plots`]).
+    fn drawing(&self, design: &Self::Design) -> Drawing {
+        default_drawing(self, design)
+    }
     /// The disturbance a run uses when the scenario gives none
     /// (`none`, `const:D`, `random:SEED`).
     fn default_disturbance(&self) -> &'static str {

@@ -64,6 +64,17 @@ where
             toml::Value::String(scenario.formulas.to_string()),
         );
     }
+    params_from_table::<S, N, M, P>(table)
+}
+
+/// The system's parameters from a `[model.params]` table; an unknown key or
+/// a value of the wrong type is refused, naming it.
+fn params_from_table<S, const N: usize, const M: usize, const P: usize>(
+    table: toml::Table,
+) -> Result<S::Params, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
     let text = toml::Value::Table(table.clone()).to_string();
     toml::Value::Table(table)
         .try_into::<S::Params>()
@@ -72,6 +83,24 @@ where
             value: format!("{{ {} }}", text.trim().replace('\n', ", ")),
             reason: error.message().to_string(),
         })
+}
+
+/// The design a scenario whose `[model.params]` table is `table` (TOML
+/// text; absent keys take their defaults) gives `system`, with the same
+/// checks and errors: for a system's own tests of its parameters.
+pub fn design_from_toml<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    table: &str,
+) -> Result<S::Design, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    let table: toml::Table = toml::from_str(table).map_err(|error| ParamInvalid {
+        key: "model.params".into(),
+        value: table.trim().to_string(),
+        reason: error.message().to_string(),
+    })?;
+    system.design(&params_from_table::<S, N, M, P>(table)?, None)
 }
 
 /// `x0` of the scenario as the model's state: `N` numbers inside X0, or the

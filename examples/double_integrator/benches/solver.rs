@@ -8,11 +8,17 @@
 
 use controller::solver::{Solver, SolverModel, SolverSettings};
 use double_integrator::{DoubleIntegrator, DoubleIntegratorParams};
+use nalgebra::SVector;
 use shared::disturbance::unit_interval;
 use shared::model::State;
 use shared::unicycle::{Unicycle, UnicycleParams};
 use std::f64::consts::PI;
 use std::time::Instant;
+
+/// `(x1, x2)` as a state.
+fn state(x1: f64, x2: f64) -> State<2> {
+    SVector::from([x1, x2])
+}
 
 fn table<D, const N: usize, const M: usize, const P: usize>(
     name: &str,
@@ -67,11 +73,11 @@ fn main() {
         .unwrap_or(3);
     let di = DoubleIntegrator::new(DoubleIntegratorParams::default())
         .expect("default parameters are valid");
-    let p = *di.params();
+    let p = di.params;
     let di_states: Vec<_> = (0..200u64)
         .map(|i| {
             let u = |k: u64| 2.0 * unit_interval(31, 2 * i + k) - 1.0;
-            DoubleIntegrator::state(
+            state(
                 0.75 * p.position_limit * u(0),
                 0.5 * p.velocity_limit * u(1),
             )

@@ -19,7 +19,7 @@
 //!   the switching curve `x1 = −x2|x2|/(2a)`, from which even the weakest
 //!   braking `a` stops at the origin. `σ_aux` is `−s` of the state one
 //!   interval ahead under `A` in the direction of motion
-//!   ([`DoubleIntegrator::switching_value`]), so no held interval carries
+//!   (`BangBangDesign::sigma_aux` of [`DoubleIntegrator`]), so no held interval carries
 //!   the state across the curve (see *Deviation 2*). `Λ = 0` gives `k_aux`,
 //!   `σ = σ_aux + Λ[1; x]` (eq. 9–11).
 //! * **`W = κ J`**, `κ = 2`, `J` the running cost of the nominal
@@ -71,10 +71,11 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod design;
 pub mod model;
 pub mod params;
 pub mod system;
 
-pub use model::{DiState, DoubleIntegrator, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
-pub use params::{DoubleIntegratorParams, ParamsError};
+pub use model::DoubleIntegrator;
+pub use params::DoubleIntegratorParams;
 pub use system::DoubleIntegratorSystem;

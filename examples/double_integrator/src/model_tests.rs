@@ -1,8 +1,14 @@
 //! The closed forms against RK4 and against simulation, for all inputs.
 
 use super::*;
+use crate::design::nominal_cost_to_go;
 use proptest::prelude::*;
 use shared::integrate::rk4_step;
+
+/// `(x1, x2)` as a state.
+fn state(x1: f64, x2: f64) -> State<2> {
+    SVector::from([x1, x2])
+}
 
 fn model() -> DoubleIntegrator {
     DoubleIntegrator::new(DoubleIntegratorParams::default()).unwrap()
@@ -20,7 +26,7 @@ proptest! {
         d in -0.25f64..0.25, dt in 0.001f64..0.2,
     ) {
         let m = model();
-        let x = DoubleIntegrator::state(x1, x2);
+        let x = state(x1, x2);
         let exact = m.step(&x, &SVector::from([u]), &SVector::from([d]), dt);
         let reference = rk4_step(&m, &x, &SVector::from([u]), &SVector::from([d]), dt, 64);
         for i in 0..2 {
@@ -37,7 +43,7 @@ proptest! {
         x1 in -2.0f64..2.0, x2 in -1.5f64..1.5, alpha in -1.25f64..1.25, dt in 0.01f64..1.0,
     ) {
         let m = model();
-        let out = m.closed_form_step(&DoubleIntegrator::state(x1, x2), alpha, dt);
+        let out = m.closed_form_step(&state(x1, x2), alpha, dt);
         let (mut inside, mut margin) = (true, f64::INFINITY);
         for k in 0..=2000 {
             let (p, v, _) = constant_acceleration(x1, x2, alpha, dt * k as f64 / 2000.0);
@@ -63,7 +69,7 @@ proptest! {
     #[test]
     fn k_aux_is_bang_bang(x1 in -2.0f64..2.0, x2 in -1.5f64..1.5) {
         let m = model();
-        let x = DoubleIntegrator::state(x1, x2);
+        let x = state(x1, x2);
         let u = shared::model::k_aux(&m, &x)[0];
         if m.in_target(&x) { prop_assert_eq!(u, 0.0) } else { prop_assert!(u.abs() == 1.0) }
     }
@@ -108,7 +114,7 @@ fn cost_to_go_equals_the_simulated_minimum_time_cost() {
 #[test]
 fn an_excursion_inside_the_interval_leaves_x() {
     let m = model();
-    let out = m.closed_form_step(&DoubleIntegrator::state(1.9, 0.5), -1.0, 1.0);
+    let out = m.closed_form_step(&state(1.9, 0.5), -1.0, 1.0);
     assert!(m.satisfies_state_constraint(&out.state));
     assert!(!out.stayed_in_state_constraint);
 }

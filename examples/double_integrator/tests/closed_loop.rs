@@ -8,10 +8,11 @@
 //! prints the cost of the MPC relative to `k_aux`.
 
 use controller::policy::{Policy, PolicyConfig, PolicyKind};
-use double_integrator::{DiState, DoubleIntegrator, DoubleIntegratorParams};
+use double_integrator::{DoubleIntegrator, DoubleIntegratorParams, DoubleIntegratorSystem};
+use minmax_mpc::system::System;
 use nalgebra::SVector;
 use shared::disturbance::DisturbanceSpec;
-use shared::model::{BangBangDesign, Model};
+use shared::model::{BangBangDesign, Model, State};
 
 fn model() -> DoubleIntegrator {
     DoubleIntegrator::new(DoubleIntegratorParams::default()).unwrap()
@@ -34,7 +35,7 @@ struct Run {
 fn run(
     m: &DoubleIntegrator,
     config: PolicyConfig,
-    x0: DiState,
+    x0: State<2>,
     disturbance: DisturbanceSpec,
     t_max_s: f64,
 ) -> Run {
@@ -56,7 +57,7 @@ fn run(
         if let Some(solve) = &decision.solve {
             worse += usize::from(solve.value > solve.value_kaux);
         }
-        let d = disturbance.value(k, m.params().d_max);
+        let d = disturbance.value(k, m.params.d_max);
         let out = m.step(&x, &decision.control, &SVector::from([d]), delta);
         cost += out.running_cost;
         x = out.state;
@@ -80,7 +81,7 @@ fn run(
 }
 
 fn disturbances(m: &DoubleIntegrator) -> [DisturbanceSpec; 5] {
-    let d = m.params().d_max;
+    let d = m.params.d_max;
     [
         DisturbanceSpec::None,
         DisturbanceSpec::Const { value: d },
@@ -109,7 +110,7 @@ fn mpc(control_steps: usize) -> PolicyConfig {
 fn kaux_reaches_the_target_from_every_initial_state_under_every_disturbance() {
     let m = model();
     let mut longest = 0;
-    for x0 in m.initial_state_grid() {
+    for x0 in DoubleIntegratorSystem.x0_grid(&m) {
         for disturbance in disturbances(&m) {
             let r = run(&m, kaux(), x0, disturbance, 20.0);
             assert!(
@@ -128,7 +129,7 @@ fn mpc_reaches_the_target_and_never_plans_worse_than_kaux() {
     let m = &model();
     for nc in [1, 2] {
         let mut ratios = Vec::new();
-        for x0 in m.initial_state_grid() {
+        for x0 in DoubleIntegratorSystem.x0_grid(&m) {
             for disturbance in disturbances(m) {
                 let r = run(m, mpc(nc), x0, disturbance, 20.0);
                 assert!(
@@ -164,11 +165,11 @@ fn mpc_reaches_the_target_and_never_plans_worse_than_kaux() {
 #[test]
 fn a_loop_that_keeps_running_after_the_target_returns_to_it() {
     let m = model();
-    let p = *m.params();
+    let p = m.params;
     for disturbance in disturbances(&m) {
         for config in [kaux(), mpc(1)] {
             let mut policy = Policy::<_, 2, 1, 1>::new(m, config).unwrap();
-            let mut x = m.default_initial_state();
+            let mut x = DoubleIntegratorSystem.default_x0(&m);
             let (mut entered, mut worst_p, mut worst_v) = (false, 0.0f64, 0.0f64);
             let (mut excursion, mut longest, mut outside) = (0usize, 0usize, 0usize);
             for k in 0..1200u64 {
@@ -194,7 +195,7 @@ fn a_loop_that_keeps_running_after_the_target_returns_to_it() {
                 config.kind
             );
             assert!(
-                longest <= p.prediction_steps(),
+                longest <= p.prediction_steps,
                 "excursion of {longest} intervals"
             );
             assert!(worst_p <= 2.0 * p.target_position && worst_v <= 2.0 * p.target_velocity);
@@ -208,7 +209,7 @@ fn a_loop_that_keeps_running_after_the_target_returns_to_it() {
 #[test]
 fn the_test_loop_is_the_loop_sim_runs() {
     let m = model();
-    for x0 in m.initial_state_grid().into_iter().step_by(3) {
+    for x0 in DoubleIntegratorSystem.x0_grid(&m).into_iter().step_by(3) {
         for disturbance in disturbances(&m) {
             for config in [kaux(), mpc(1)] {
                 let ours = run(&m, config, x0, disturbance, 20.0);

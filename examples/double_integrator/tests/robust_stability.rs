@@ -8,44 +8,47 @@
 //! --test robust_stability -- --nocapture`.
 
 use controller::solver::{Solver, SolverSettings};
-use double_integrator::{DiState, DoubleIntegrator, DoubleIntegratorParams};
+use double_integrator::{DoubleIntegrator, DoubleIntegratorParams, DoubleIntegratorSystem};
+use minmax_mpc::system::System;
 use nalgebra::SVector;
-use shared::model::{k_aux, BangBangDesign, Model};
+use shared::model::{k_aux, BangBangDesign, Model, State};
+
+/// `(x1, x2)` as a state.
+fn state(x1: f64, x2: f64) -> State<2> {
+    SVector::from([x1, x2])
+}
 
 fn model() -> DoubleIntegrator {
     DoubleIntegrator::new(DoubleIntegratorParams::default()).unwrap()
 }
 
 /// A `k × k` grid over `X` (edges included).
-fn grid_over_x(m: &DoubleIntegrator, k: usize) -> Vec<DiState> {
-    let p = m.params();
+fn grid_over_x(m: &DoubleIntegrator, k: usize) -> Vec<State<2>> {
+    let p = m.params;
     let mut states = Vec::with_capacity(k * k);
     for i in 0..k {
         for j in 0..k {
             let f = |n: usize| -1.0 + 2.0 * n as f64 / (k - 1) as f64;
-            states.push(DoubleIntegrator::state(
-                f(i) * p.position_limit,
-                f(j) * p.velocity_limit,
-            ));
+            states.push(state(f(i) * p.position_limit, f(j) * p.velocity_limit));
         }
     }
     states
 }
 
 fn levels(m: &DoubleIntegrator) -> [f64; 5] {
-    let d = m.params().d_max;
+    let d = m.params.d_max;
     [-d, -0.5 * d, 0.0, 0.5 * d, d]
 }
 
 /// RSC5 from every state of `states` in `S \\ Θ`; returns how many were
 /// checked.
-fn check_rsc5(m: &DoubleIntegrator, states: Vec<DiState>) -> usize {
-    let states: Vec<DiState> = states
+fn check_rsc5(m: &DoubleIntegrator, states: Vec<State<2>>) -> usize {
+    let states: Vec<State<2>> = states
         .into_iter()
         .filter(|x| m.in_terminal_set(x) && !m.in_target(x))
         .collect();
     let delta = m.sampling_interval();
-    let mut worst = (f64::INFINITY, DoubleIntegrator::state(0.0, 0.0), 0.0);
+    let mut worst = (f64::INFINITY, state(0.0, 0.0), 0.0);
     let mut failures = 0;
     for x in &states {
         let u = k_aux(m, x);
@@ -62,7 +65,7 @@ fn check_rsc5(m: &DoubleIntegrator, states: Vec<DiState>) -> usize {
             }
         }
     }
-    println!("RSC5a on {} states × 5 levels: worst margin {:.3e} at {:?} d = {}; RSC5b failures {failures}; w_S = {}", states.len(), worst.0, worst.1.as_slice(), worst.2, m.terminal_level());
+    println!("RSC5a on {} states × 5 levels: worst margin {:.3e} at {:?} d = {}; RSC5b failures {failures}; w_S = {}", states.len(), worst.0, worst.1.as_slice(), worst.2, m.w_s);
     assert!(worst.0 >= -1e-12, "RSC5a violated");
     assert_eq!(failures, 0);
     states.len()
@@ -80,22 +83,22 @@ fn rsc5a_and_rsc5b_hold_on_a_dense_grid_of_s_minus_theta() {
 #[test]
 fn rsc5_holds_on_a_fine_grid_around_the_target() {
     let m = model();
-    let p = *m.params();
+    let p = m.params;
     let mut states = Vec::new();
     for i in 0..=200 {
         for j in 0..=200 {
             let f = |n: usize| -1.0 + n as f64 / 100.0;
-            states.push(DoubleIntegrator::state(
+            states.push(state(
                 4.0 * p.target_position * f(i),
                 4.0 * p.target_velocity * f(j),
             ));
         }
     }
     // Exactly on the worst-case switching curve x1 = −x2|x2|/(2a).
-    let a = p.worst_authority();
+    let a = (p.u_max - p.d_max);
     for k in 0..=400 {
         let v = p.velocity_limit * (-1.0 + k as f64 / 200.0);
-        states.push(DoubleIntegrator::state(-v * v.abs() / (2.0 * a), v));
+        states.push(state(-v * v.abs() / (2.0 * a), v));
     }
     let checked = check_rsc5(&m, states);
     assert!(checked > 30_000, "{checked}");
@@ -104,7 +107,7 @@ fn rsc5_holds_on_a_fine_grid_around_the_target() {
 #[test]
 fn rsc1_s_is_closed_contains_the_origin_lies_inside_x_and_kaux_is_admissible() {
     let m = model();
-    let origin = DoubleIntegrator::state(0.0, 0.0);
+    let origin = state(0.0, 0.0);
     assert!(m.in_terminal_set(&origin) && m.in_target(&origin));
     let (umin, umax) = (m.control_min()[0], m.control_max()[0]);
     let mut in_s = 0;
@@ -112,7 +115,7 @@ fn rsc1_s_is_closed_contains_the_origin_lies_inside_x_and_kaux_is_admissible() {
         if m.in_terminal_set(&x) {
             in_s += 1;
             // Strictly inside X: S = {W ≤ w_S} with w_S below W on ∂X.
-            let p = m.params();
+            let p = m.params;
             assert!(
                 x[0].abs() < p.position_limit && x[1].abs() < p.velocity_limit,
                 "S touches ∂X at {x:?}"
@@ -134,15 +137,12 @@ fn rsc1_s_is_closed_contains_the_origin_lies_inside_x_and_kaux_is_admissible() {
 fn rsc2_running_cost_is_positive_outside_the_target_and_grows_without_bound() {
     let m = model();
     let zero = SVector::from([0.0]);
-    assert_eq!(
-        m.running_cost(&DoubleIntegrator::state(0.0, 0.0), &zero),
-        0.0
-    );
+    assert_eq!(m.running_cost(&state(0.0, 0.0), &zero), 0.0);
     // M(x) = |x|² works: L(x, u) = |x|² for every u, > 0 off the origin,
     // which lies in Θ, and unbounded.
     for i in -50..=50 {
         for j in -50..=50 {
-            let x = DoubleIntegrator::state(i as f64 * 0.5, j as f64 * 0.5);
+            let x = state(i as f64 * 0.5, j as f64 * 0.5);
             for u in [-1.0, 0.0, 1.0] {
                 let l = m.running_cost(&x, &SVector::from([u]));
                 assert_eq!(l, x.norm_squared());
@@ -161,23 +161,23 @@ fn rsc2_running_cost_is_positive_outside_the_target_and_grows_without_bound() {
 #[test]
 fn rsc3_w_is_nonnegative_and_lipschitz_on_x() {
     let m = model();
-    let p = *m.params();
-    let a = p.worst_authority();
+    let p = m.params;
+    let a = (p.u_max - p.d_max);
     let unit = |k: u64| shared::disturbance::unit_interval(1414, k);
     let mut slopes = Vec::new();
     for h in [1e-2, 1e-4, 1e-6] {
         let mut worst: f64 = 0.0;
         for k in 0..20_000u64 {
             let base = match k % 3 {
-                0 => DoubleIntegrator::state(
+                0 => state(
                     p.position_limit * (2.0 * unit(4 * k) - 1.0),
                     p.velocity_limit * (2.0 * unit(4 * k + 1) - 1.0),
                 ),
                 1 => {
                     let v = p.velocity_limit * (2.0 * unit(4 * k) - 1.0);
-                    DoubleIntegrator::state(-v * v.abs() / (2.0 * a), v)
+                    state(-v * v.abs() / (2.0 * a), v)
                 }
-                _ => DoubleIntegrator::state(
+                _ => state(
                     0.01 * (2.0 * unit(4 * k) - 1.0),
                     0.01 * (2.0 * unit(4 * k + 1) - 1.0),
                 ),
@@ -204,7 +204,7 @@ fn rsc3_w_is_nonnegative_and_lipschitz_on_x() {
 fn rsc4_every_initial_state_is_playable_with_kaux_alone() {
     let m = model();
     let mut solver = Solver::new(m, SolverSettings::default_adversary(1)).unwrap();
-    let grid = m.initial_state_grid();
+    let grid = DoubleIntegratorSystem.x0_grid(&m);
     let mut outside_s = 0;
     for x in &grid {
         let result = solver.solve(x, None).unwrap();
@@ -215,7 +215,7 @@ fn rsc4_every_initial_state_is_playable_with_kaux_alone() {
         assert!(result.value <= result.value_kaux);
         outside_s += usize::from(!m.in_terminal_set(x));
     }
-    assert!(grid.contains(&m.default_initial_state()));
+    assert!(grid.contains(&DoubleIntegratorSystem.default_x0(&m)));
     println!(
         "RSC4: {} states of X0, {outside_s} of them outside S",
         grid.len()

@@ -3,8 +3,9 @@
 //! viewer tests, included with `#[path]`).
 
 use controller::policy::PolicyConfig;
-use double_integrator::{DoubleIntegrator, DoubleIntegratorParams};
+use double_integrator::{DoubleIntegrator, DoubleIntegratorParams, DoubleIntegratorSystem};
 use minmax_mpc::closed_loop::run_traced_for;
+use minmax_mpc::system::System;
 use shared::contract::ports::{create_node, Sender};
 use shared::contract::{
     state_flags, Command, Diagnostics, GroundTruth, ServiceNames, StateSample, COMMAND_QOS,
@@ -34,7 +35,7 @@ pub fn closed_loop() -> (
     Vec<Diagnostics>,
 ) {
     let design = DoubleIntegrator::new(DoubleIntegratorParams::default()).expect("design");
-    let x0 = design.default_initial_state();
+    let x0 = DoubleIntegratorSystem.default_x0(&design);
     let trace = run_traced_for(
         design,
         x0,
