@@ -145,7 +145,9 @@ pub fn view(dir: &Path, layout: &Path, recordings: &[(&str, &Path)], facts: &[Va
         .arg("--out")
         .arg(dir.join("viewer"));
     for ((name, _), facts) in recordings.iter().zip(facts) {
-        let states = facts["topics"]["/plant/state"]["count"].as_u64().unwrap_or(0);
+        let states = facts["topics"]["/plant/state"]["count"]
+            .as_u64()
+            .unwrap_or(0);
         command
             .arg("--expect-states")
             .arg(format!("{name}={states}"));
