@@ -174,7 +174,10 @@ class Viewer {
     try {
       await installHooks(page, `${this.server.url}/layout/foxglove-layout.json`);
       const fileUrl = `${this.server.url}/recordings/${name}.mcap`;
-      await page.goto(`${this.server.url}/?ds=remote-file&ds.url=${encodeURIComponent(fileUrl)}`);
+      // Loading the app's bundle takes longer than puppeteer's default 30 s
+      // on a loaded 2-core machine (one CI-like run: "Navigation timeout of
+      // 30000 ms exceeded"); the app's own readiness is waited for below.
+      await page.goto(`${this.server.url}/?ds=remote-file&ds.url=${encodeURIComponent(fileUrl)}`, { timeout: 120_000 });
       await page.waitForSelector('button[title="Layouts"]', { timeout: 120_000 });
       progress(`${name}: app loaded`);
 
