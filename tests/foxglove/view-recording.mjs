@@ -448,9 +448,10 @@ console.log(JSON.stringify({ viewer: `Foxglove Studio ${studioVersion} (web)`, r
 
 /// Clicks `selector` once it is visible and laid out. A sidebar that is still
 /// opening has the element in the DOM but not yet clickable ("Node is either
-/// not clickable or not an Element"): wait and try again, up to 10 s.
+/// not clickable or not an Element"): wait and try again, up to 60 s (10 s
+/// failed one of five runs at load 22 on 2 cores, on the Layouts button).
 async function clickWhenReady(page, selector) {
-  const deadline = Date.now() + 10_000;
+  const deadline = Date.now() + 60_000;
   for (;;) {
     try {
       await page.waitForSelector(selector, { visible: true, timeout: 10_000 });
