@@ -129,7 +129,7 @@ fn mpc_reaches_the_target_and_never_plans_worse_than_kaux() {
     let m = &model();
     for nc in [1, 2] {
         let mut ratios = Vec::new();
-        for x0 in DoubleIntegratorSystem.x0_grid(&m) {
+        for x0 in DoubleIntegratorSystem.x0_grid(m) {
             for disturbance in disturbances(m) {
                 let r = run(m, mpc(nc), x0, disturbance, 20.0);
                 assert!(

@@ -95,7 +95,7 @@ fn rsc5_holds_on_a_fine_grid_around_the_target() {
         }
     }
     // Exactly on the worst-case switching curve x1 = −x2|x2|/(2a).
-    let a = (p.u_max - p.d_max);
+    let a = p.u_max - p.d_max;
     for k in 0..=400 {
         let v = p.velocity_limit * (-1.0 + k as f64 / 200.0);
         states.push(state(-v * v.abs() / (2.0 * a), v));
@@ -162,7 +162,7 @@ fn rsc2_running_cost_is_positive_outside_the_target_and_grows_without_bound() {
 fn rsc3_w_is_nonnegative_and_lipschitz_on_x() {
     let m = model();
     let p = m.params;
-    let a = (p.u_max - p.d_max);
+    let a = p.u_max - p.d_max;
     let unit = |k: u64| shared::disturbance::unit_interval(1414, k);
     let mut slopes = Vec::new();
     for h in [1e-2, 1e-4, 1e-6] {
