@@ -90,7 +90,7 @@ mod tests {
         );
         assert_eq!(
             error("target_velocity = 2.0"),
-            "model.params.target_velocity = 2.0: must be < velocity_limit (Θ ⊂ X)"
+            "model.params.target_velocity = 2.0: must be < velocity_limit"
         );
         assert!(error("prediction_steps = 0").starts_with("model.params.prediction_steps = 0:"));
         assert!(error("terminal_weight = 0.5").starts_with("model.params.terminal_weight = 0.5:"));
