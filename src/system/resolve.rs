@@ -65,35 +65,69 @@ where
             toml::Value::String(scenario.formulas.to_string()),
         );
     }
-    let text = toml::Value::Table(table.clone()).to_string();
     let injected =
         !scenario.model.params.contains_key("formulas") && table.contains_key("formulas");
+    params_from_table::<S, N, M, P>(system, table).map_err(|error| {
+        // The top-level `formulas` (`--formulas`) is the unicycle's: a
+        // model without that parameter refuses it under its own name.
+        let formulas_refused = injected
+            && toml::Value::Table(scenario.model.params.clone())
+                .try_into::<S::Params>()
+                .is_ok();
+        if formulas_refused {
+            return ParamInvalid {
+                key: "formulas".into(),
+                value: scenario.formulas.to_string(),
+                reason: format!(
+                    "model '{}' has no `formulas` parameter (the unicycle's): {}",
+                    system.name(),
+                    error.reason
+                ),
+            };
+        }
+        error
+    })
+}
+
+/// The system's parameters from a `[model.params]` table; an unknown key or
+/// a value of the wrong type is refused, naming it and the model.
+fn params_from_table<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    table: toml::Table,
+) -> Result<S::Params, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    let text = toml::Value::Table(table.clone()).to_string();
     toml::Value::Table(table)
         .try_into::<S::Params>()
-        .map_err(|error| {
-            // The top-level `formulas` (`--formulas`) is the unicycle's: a
-            // model without that parameter refuses it under its own name.
-            let formulas_refused = injected
-                && toml::Value::Table(scenario.model.params.clone())
-                    .try_into::<S::Params>()
-                    .is_ok();
-            if formulas_refused {
-                return ParamInvalid {
-                    key: "formulas".into(),
-                    value: scenario.formulas.to_string(),
-                    reason: format!(
-                        "model '{}' has no `formulas` parameter (the unicycle's): {}",
-                        system.name(),
-                        error.message()
-                    ),
-                };
-            }
-            ParamInvalid {
-                key: "model.params".into(),
-                value: text.trim().replace('\n', ", "),
-                reason: format!("model '{}': {}", system.name(), error.message()),
-            }
+        .map_err(|error| ParamInvalid {
+            key: "model.params".into(),
+            value: text.trim().replace('\n', ", "),
+            reason: error.message().to_string(),
         })
+        .map_err(|mut invalid| {
+            invalid.reason = format!("model '{}': {}", system.name(), invalid.reason);
+            invalid
+        })
+}
+
+/// The design a scenario whose `[model.params]` table is `table` (TOML
+/// text; absent keys take their defaults) gives `system`, with the same
+/// checks and errors: for a system's own tests of its parameters.
+pub fn design_from_toml<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    table: &str,
+) -> Result<S::Design, ParamInvalid>
+where
+    S: System<N, M, P>,
+{
+    let table: toml::Table = toml::from_str(table).map_err(|error| ParamInvalid {
+        key: "model.params".into(),
+        value: table.trim().to_string(),
+        reason: error.message().to_string(),
+    })?;
+    system.design(&params_from_table::<S, N, M, P>(system, table)?, None)
 }
 
 /// The largest `N_c` a model of dimensions `N`, `M` accepts: the solver's
