@@ -15,13 +15,13 @@
 //! children run in their own process group, so a terminal's Ctrl-C reaches
 //! only the launcher, which stops them in that order.
 
-mod args;
+pub mod args;
 pub(crate) mod children;
 mod progress;
 mod recording;
 mod reference;
 
-pub use args::{resolve, resolve_for, ModeFlag, PlantFlag, RunArgs};
+pub use args::{resolve, resolve_for, RunArgs};
 
 use crate::exit;
 use crate::system::System;

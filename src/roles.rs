@@ -85,11 +85,11 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
         }))
     };
     match role {
-        Role::Run(args) => match &args.model {
+        Role::Run(args) => match &args.model.model {
             Some(name) => Ok(Some(name.clone())),
             None => from_file(args.config.as_deref()),
         },
-        Role::Sim(args) => Ok(args.model.clone()),
+        Role::Sim(args) => Ok(args.model.model.clone()),
         Role::Plant(args) => from_file(args.scenario.as_deref()),
         Role::Controller(args) => from_file(args.scenario.as_deref()),
         Role::Recorder(args) => match &args.command {
@@ -228,7 +228,7 @@ where
             crate::system::recording::run(system, args, scene)
         }
         Role::Sim(args) if unicycle => sim::run(args),
-        Role::Sim(args) => sim::run_for(system, args, None),
+        Role::Sim(args) => sim::run_for(system, args),
         Role::Experiments(args) if unicycle => experiments::run(args),
         Role::Replay(args) if unicycle => replay::run(args),
         Role::Conformance(args) if unicycle => conformance::run(args),

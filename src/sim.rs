@@ -8,53 +8,38 @@
 //! `t-max`. The cost is `∫ L` up to that sample.
 
 use crate::exit::{self, bad_input};
+use crate::launcher::args::{apply_model_flags, check_scenario, ScenarioFlags};
 use crate::system::System;
 use clap::Args;
-use controller::policy::{AdversaryKind, PolicyConfig, PolicyKind};
+use controller::policy::{PolicyConfig, PolicyKind};
 use serde::Serialize;
 use shared::disturbance::DisturbanceSpec;
+use shared::flags::{ModelFlags, PolicyFlags, SolverFlags, StartFlags};
 use shared::model::{Model, State};
-use shared::unicycle::geometry::planar_radius;
+use shared::scenario::Scenario;
 use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
 use std::process::ExitCode;
 
-/// Flags of `sim`.
-#[derive(Debug, Clone, Args)]
+/// Flags of `sim`: the same flag structs as `run` (one definition,
+/// flattened), with `sim`'s own defaults: `k_aux`, no disturbance, and for
+/// the unicycle the start [`UNICYCLE_SIM_X0`].
+#[derive(Debug, Clone, Default, Args)]
 pub struct SimArgs {
-    /// Initial state, comma-separated (the unicycle: `x,y,theta` in metres,
-    /// metres, radians, `‖(x, y)‖ ≤ R`; default -0.7071,0.7071,-0.7854).
-    #[arg(long, allow_hyphen_values = true)]
-    pub x0: Option<String>,
-    /// Feedback policy.
-    #[arg(long, value_enum, default_value_t = PolicyKind::Kaux)]
-    pub policy: PolicyKind,
-    /// Control horizon `N_c` in intervals (MPC only).
-    #[arg(long, default_value_t = 2)]
-    pub nc: usize,
-    /// The MPC's adversary.
-    #[arg(long, value_enum, default_value_t = AdversaryKind::Default)]
-    pub adversary: AdversaryKind,
-    /// Solver threads (MPC only, 1..=64; the same results for every value).
-    #[arg(long, default_value_t = 1)]
-    pub threads: usize,
-    /// Disturbance the plant applies: `none`, `const:D` or `random:SEED`.
-    #[arg(long, default_value = "none", allow_hyphen_values = true)]
-    pub disturbance: String,
-    /// Stop after this many seconds if Θ is not reached.
-    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
-    pub t_max: f64,
-    /// Which version of the paper's formulas (the unicycle; default corrected).
-    #[arg(long)]
-    pub formulas: Option<String>,
-    /// Inter-sampling time δ in seconds (default: from the bound of Section VI-E).
-    #[arg(long, allow_hyphen_values = true)]
-    pub delta: Option<f64>,
+    /// `--model`, `--formulas`, `--delta`.
+    #[command(flatten)]
+    pub model: ModelFlags,
+    /// `--x0`, `--disturbance`, `--t-max`.
+    #[command(flatten)]
+    pub start: StartFlags,
+    /// `--policy`, `--nc`, `--adversary`.
+    #[command(flatten)]
+    pub policy: PolicyFlags,
+    /// `--threads`.
+    #[command(flatten)]
+    pub solver: SolverFlags,
     /// Print one JSON object instead of a human summary.
     #[arg(long)]
     pub json: bool,
-    /// The system to simulate (a registered model's name; default: the binary's first).
-    #[arg(long)]
-    pub model: Option<String>,
 }
 
 /// Percentiles of the solve times, microseconds.
@@ -112,35 +97,6 @@ pub struct SimReport {
     pub v0_kaux: Option<f64>,
 }
 
-/// Parses `x,y,theta` and checks it against `X`.
-pub fn parse_x0(text: &str, params: &UnicycleParams) -> anyhow::Result<UnicycleState> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        return Err(bad_input(format!(
-            "--x0 '{text}': expected 3 comma-separated numbers x,y,theta, got {}",
-            parts.len()
-        )));
-    }
-    let mut values = [0.0; 3];
-    for (slot, part) in values.iter_mut().zip(&parts) {
-        let value: f64 = part
-            .parse()
-            .map_err(|_| bad_input(format!("--x0 '{text}': '{part}' is not a number")))?;
-        if !value.is_finite() {
-            return Err(bad_input(format!("--x0 '{text}': '{part}' is not finite")));
-        }
-        *slot = value;
-    }
-    let radius = planar_radius(values[0], values[1]);
-    if radius > params.radius {
-        return Err(bad_input(format!(
-            "--x0 '{text}': ‖(x, y)‖ = {radius} is outside X (radius R = {})",
-            params.radius
-        )));
-    }
-    Ok(Unicycle::state(values[0], values[1], values[2]))
-}
-
 /// Builds the model from `--formulas` and `--delta`.
 pub fn build_model(formulas: &str, delta: Option<f64>) -> anyhow::Result<Unicycle> {
     let formulas: Formulas = formulas
@@ -184,7 +140,7 @@ pub fn simulate(
 
 /// The unicycle's `sim` start state when `--x0` is not given (on the rim
 /// in quadrant II, heading at the origin).
-pub const UNICYCLE_SIM_X0: &str = "-0.7071,0.7071,-0.7854";
+pub const UNICYCLE_SIM_X0: [f64; 3] = [-0.7071, 0.7071, -0.7854];
 
 /// Parses `--x0` as `N` comma-separated finite numbers named by
 /// `components` and checks it with `check` (X0); the state is normalised
@@ -216,99 +172,66 @@ pub fn parse_state<const N: usize>(
     Ok(values)
 }
 
-/// The design of `system` from `--formulas` (as `[model.params] formulas`)
-/// and `--delta`.
-pub fn design_from_flags<S, const N: usize, const M: usize, const P: usize>(
-    system: &S,
-    formulas: Option<&str>,
-    delta: Option<f64>,
-) -> anyhow::Result<S::Design>
-where
-    S: System<N, M, P>,
-{
-    let mut table = toml::Table::new();
-    if let Some(formulas) = formulas {
-        table.insert("formulas".into(), toml::Value::String(formulas.into()));
-    }
-    let params: S::Params = table
-        .try_into()
-        .map_err(|e: toml::de::Error| bad_input(format!("--formulas: {}", e.message())))?;
-    system.design(&params, delta).map_err(|e| {
-        if e.key == "delta" {
-            bad_input(format!("--delta: {}", e.reason))
-        } else {
-            bad_input(e.to_string())
-        }
-    })
-}
-
 /// Runs `sim` for the unicycle (its defaults filled in; the report names
 /// the formulas).
-pub fn run(mut args: SimArgs) -> anyhow::Result<ExitCode> {
-    args.x0.get_or_insert_with(|| UNICYCLE_SIM_X0.to_string());
-    let formulas = args
-        .formulas
-        .as_deref()
-        .and_then(|text| text.parse::<Formulas>().ok())
-        .unwrap_or_default();
-    run_for(
+pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    run_system(
         &crate::system::unicycle::UnicycleSystem,
         args,
-        Some(formulas),
+        Some(UNICYCLE_SIM_X0.to_vec()),
+        true,
     )
 }
 
-/// Runs `sim` for any system (`formulas`: reported as is, the unicycle's).
+/// Runs `sim` for any system (its default start; the formulas are the
+/// unicycle's and not reported).
 pub fn run_for<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     args: SimArgs,
-    formulas: Option<Formulas>,
 ) -> anyhow::Result<ExitCode>
 where
     S: System<N, M, P>,
 {
-    let model = design_from_flags(system, args.formulas.as_deref(), args.delta)?;
-    let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
-    let x0 = match &args.x0 {
-        Some(text) => parse_state::<N>(text, &names, |x| system.check_x0(&model, x))?,
-        None => system.default_x0(&model),
+    run_system(system, args, None, false)
+}
+
+/// `sim` of `system`: the flags resolved over `sim`'s defaults by the same
+/// functions as `run`'s ([`crate::launcher::args::apply_model_flags`]),
+/// then the closed loop from the start state, normalised once.
+fn run_system<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    args: SimArgs,
+    default_x0: Option<Vec<f64>>,
+    report_formulas: bool,
+) -> anyhow::Result<ExitCode>
+where
+    S: System<N, M, P>,
+{
+    let mut scenario = Scenario {
+        policy: PolicyKind::Kaux,
+        disturbance: "none".to_string(),
+        x0: default_x0.unwrap_or_default(),
+        ..Scenario::default()
     };
-    let x0 = model.normalize_state(&x0);
-    let d_max = model
-        .disturbance_max()
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let disturbance = parse_disturbance(&args.disturbance, d_max)?;
-    if !(args.t_max.is_finite() && args.t_max > 0.0) {
-        return Err(bad_input(format!(
-            "--t-max {}: must be a positive number of seconds",
-            args.t_max
-        )));
-    }
-    if args.nc == 0 {
-        // Refused under every policy: a flag that means nothing for k_aux
-        // must still not be a silent typo.
-        return Err(bad_input(
-            "--nc 0: the control horizon needs at least one interval",
-        ));
-    }
-    if !(1..=shared::scenario::THREADS_MAX).contains(&args.threads) {
-        return Err(bad_input(format!(
-            "--threads {}: must be in 1..={}",
-            args.threads,
-            shared::scenario::THREADS_MAX
-        )));
-    }
-    let config = PolicyConfig {
-        kind: args.policy,
-        control_steps: args.nc,
-        adversary: args.adversary,
-        threads: args.threads,
+    let flags = ScenarioFlags {
+        model: &args.model,
+        start: &args.start,
+        policy: &args.policy,
+        solver: &args.solver,
     };
-    let report =
-        crate::closed_loop::run_traced_for(model, x0, config, disturbance, args.t_max, formulas)?
-            .report;
+    let (design, _) = apply_model_flags(system, &mut scenario, &flags)?;
+    let run = check_scenario(system, &mut scenario, design)?;
+    let x0 = run.design.normalize_state(&run.x0);
+    let formulas = report_formulas.then_some(scenario.formulas);
+    let report = crate::closed_loop::run_traced_for(
+        run.design,
+        x0,
+        controller::cli::policy_config(&scenario),
+        run.disturbance,
+        scenario.t_max,
+        formulas,
+    )?
+    .report;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

@@ -4,13 +4,13 @@
 //! answers samples until SIGINT/SIGTERM (see [`crate::node`]).
 
 use crate::node::{Controller, ControllerPorts};
-use crate::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
+use crate::policy::{Policy, PolicyConfig};
 use anyhow::Context;
 use clap::Args;
 use shared::contract::liveness::Liveness;
 use shared::contract::ports::create_run_node;
 use shared::contract::{ScenarioAnnouncement, ServiceNames};
-use shared::scenario::{BadInput, Scenario, ScenarioAdversary, ScenarioPolicy};
+use shared::scenario::{BadInput, Scenario};
 use shared::unicycle::Unicycle;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,9 +24,9 @@ pub struct ControllerArgs {
     /// The run scenario (TOML); defaults when absent.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Solver threads (`1..=64`; overrides the scenario's `threads`).
-    #[arg(long)]
-    pub threads: Option<usize>,
+    /// `--threads`, over the scenario's `threads`.
+    #[command(flatten)]
+    pub solver: shared::flags::SolverFlags,
     /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
     #[command(flatten)]
     pub realtime: shared::realtime::RealtimeArgs,
@@ -35,15 +35,9 @@ pub struct ControllerArgs {
 /// The policy configuration a scenario names.
 pub fn policy_config(scenario: &Scenario) -> PolicyConfig {
     PolicyConfig {
-        kind: match scenario.policy {
-            ScenarioPolicy::Kaux => PolicyKind::Kaux,
-            ScenarioPolicy::Mpc => PolicyKind::Mpc,
-        },
+        kind: scenario.policy,
         control_steps: scenario.nc,
-        adversary: match scenario.adversary {
-            ScenarioAdversary::Default => AdversaryKind::Default,
-            ScenarioAdversary::Strong => AdversaryKind::Strong,
-        },
+        adversary: scenario.adversary,
         threads: scenario.threads,
     }
 }
@@ -71,9 +65,7 @@ where
 {
     // Before the solver's threads exist, so that they inherit it.
     args.realtime.apply()?;
-    if let Some(threads) = args.threads {
-        scenario.threads = threads;
-    }
+    args.solver.apply(&mut scenario)?;
     let policy = Policy::<D, N, M, P>::new(model.clone(), policy_config(&scenario))
         .map_err(|e| BadInput(format!("policy: {e}")))?;
     let names = ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;

@@ -16,27 +16,10 @@ use shared::unicycle::{CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
-/// Which feedback the controller applies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum PolicyKind {
-    /// The auxiliary law `k_aux` (`Λ = 0` everywhere).
-    Kaux,
-    /// The robust min–max MPC.
-    #[default]
-    Mpc,
-}
-
-/// Which disturbance family the MPC's maximiser searches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum AdversaryKind {
-    /// The default scenario tree (fast).
-    #[default]
-    Default,
-    /// The stronger, slower adversary.
-    Strong,
-}
+/// Which feedback, and which adversary the MPC plans against: the
+/// scenario's own types (one definition for the scenario file, the flags
+/// and the policy).
+pub use shared::scenario::{AdversaryKind, PolicyKind};
 
 /// How to build a [`Policy`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -28,7 +28,7 @@ pub struct PlantArgs {
     #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// Override the scenario's clock mode.
-    #[arg(long, value_parser = parse_mode)]
+    #[arg(long, value_enum)]
     pub mode: Option<ClockMode>,
     /// Write the run statistics (outcome, overruns, latencies) as JSON here.
     #[arg(long)]
@@ -44,14 +44,6 @@ pub struct PlantArgs {
     /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
     #[command(flatten)]
     pub realtime: shared::realtime::RealtimeArgs,
-}
-
-fn parse_mode(text: &str) -> Result<ClockMode, String> {
-    match text {
-        "realtime" => Ok(ClockMode::Realtime),
-        "lockstep" => Ok(ClockMode::Lockstep),
-        other => Err(format!("'{other}': expected realtime or lockstep")),
-    }
 }
 
 /// Runs the `plant` process for the unicycle (the scenario's `formulas`

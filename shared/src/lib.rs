@@ -19,6 +19,8 @@
 //!   that open them (also the Python module generated from them);
 //! * [`scenario`]: one run's configuration as one validated value (TOML
 //!   file, flags, defaults), which every process reads;
+//! * [`flags`]: the command-line flags that set scenario values, one
+//!   struct per concern, shared by every command that takes them;
 //! * [`exit`]: the exit codes of every process;
 //! * [`rng`]: the seeded generator (SplitMix64) of the simulated
 //!   disturbance and of the tests;
@@ -35,6 +37,7 @@ pub mod contract;
 pub mod describe;
 pub mod disturbance;
 pub mod exit;
+pub mod flags;
 pub mod integrate;
 pub mod model;
 pub mod realtime;

@@ -33,6 +33,7 @@ use crate::contract::{validate_run_id, LAMBDA_CAPACITY};
 use crate::disturbance::DisturbanceSpec;
 use crate::model::MAX_CONTROL_STEPS;
 use crate::unicycle::{Formulas, UnicycleParams};
+use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -56,30 +57,32 @@ pub const WATCHDOG_TIMEOUT_MAX_S: f64 = 1.0;
 /// The most solver threads a scenario may ask for (the solver's own limit).
 pub const THREADS_MAX: usize = 64;
 
-/// Which feedback the controller applies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Which feedback the controller applies: the scenario's `policy`, the
+/// `--policy` flag and the kind of the controller's policy, one type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum ScenarioPolicy {
-    /// The auxiliary law `k_aux`.
+pub enum PolicyKind {
+    /// The auxiliary law `k_aux` (`Λ = 0` everywhere).
     Kaux,
-    /// The robust min–max MPC (default).
+    /// The robust min–max MPC.
     #[default]
     Mpc,
 }
 
-/// Which disturbance family the MPC's maximiser searches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Which disturbance family the MPC's maximiser searches (the scenario's
+/// `adversary` and the `--adversary` flag).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum ScenarioAdversary {
-    /// The default scenario tree.
+pub enum AdversaryKind {
+    /// The default scenario tree (fast).
     #[default]
     Default,
     /// The stronger, slower adversary.
     Strong,
 }
 
-/// Who owns the clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Who owns the clock (the scenario's `mode` and the `--mode` flag).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ClockMode {
     /// The plant samples every δ of wall time against absolute deadlines.
@@ -90,8 +93,8 @@ pub enum ClockMode {
     Lockstep,
 }
 
-/// Where the plant comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Where the plant comes from (the scenario's `plant` and the `--plant` flag).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantSource {
     /// The launcher starts the simulator (`minmax-mpc plant`).
@@ -114,11 +117,11 @@ pub struct Scenario {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub x0: Vec<f64>,
     /// Feedback policy.
-    pub policy: ScenarioPolicy,
+    pub policy: PolicyKind,
     /// `N_c`, control horizon in intervals (MPC only), `1..=NC_MAX`.
     pub nc: usize,
     /// The MPC's adversary.
-    pub adversary: ScenarioAdversary,
+    pub adversary: AdversaryKind,
     /// Solver threads (MPC only), `1..=THREADS_MAX`; the results are the
     /// same for every value.
     pub threads: usize,
@@ -231,9 +234,9 @@ impl Default for Scenario {
         Self {
             run_id: String::new(),
             x0: Vec::new(),
-            policy: ScenarioPolicy::default(),
+            policy: PolicyKind::default(),
             nc: 2,
-            adversary: ScenarioAdversary::default(),
+            adversary: AdversaryKind::default(),
             threads: 1,
             disturbance: DEMO_DISTURBANCE.to_string(),
             mode: ClockMode::default(),

@@ -9,70 +9,31 @@ use crate::exit::bad_input;
 use crate::sim::{parse_disturbance, parse_state};
 use crate::system::resolve::{params_of, smallest, x0_of, ModelRun};
 use crate::system::{ParamInvalid, System};
-use clap::{Args, ValueEnum};
-use controller::policy::{AdversaryKind, PolicyKind};
-use shared::model::Model;
-use shared::scenario::{
-    ClockMode, PlantSource, Scenario, ScenarioAdversary, ScenarioPolicy, NC_MAX,
-};
+use clap::Args;
+use shared::flags::{ModelFlags, PolicyFlags, SolverFlags, StartFlags};
+use shared::model::{Model, State};
+use shared::scenario::{ClockMode, PlantSource, Scenario};
 use std::path::PathBuf;
-
-/// Clock mode flag values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ModeFlag {
-    /// The plant owns the wall clock.
-    Realtime,
-    /// The plant waits for each answer.
-    Lockstep,
-}
-
-/// Plant flag values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum PlantFlag {
-    /// Start the simulator.
-    Sim,
-    /// Wait for an external plant.
-    External,
-}
 
 /// Flags of `run` (the default command). Unset flags take the value of
 /// `--config`, else the scenario defaults.
 #[derive(Debug, Clone, Default, Args)]
 pub struct RunArgs {
-    /// Initial state, one number per state component, comma-separated (the
-    /// unicycle: `x,y,theta` in metres, metres, radians; default 1,0,0, on
-    /// the rim, facing away from Θ; another model: its default start).
-    #[arg(long, allow_hyphen_values = true)]
-    pub x0: Option<String>,
-    /// Feedback policy (default mpc).
-    #[arg(long, value_enum)]
-    pub policy: Option<PolicyKind>,
-    /// Control horizon `N_c` in intervals (MPC only; default 2).
-    #[arg(long, allow_negative_numbers = true)]
-    pub nc: Option<usize>,
-    /// The MPC's adversary.
-    #[arg(long, value_enum)]
-    pub adversary: Option<AdversaryKind>,
-    /// Solver threads of the controller (1..=64; default 1; the same
-    /// results for every value).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Disturbance the simulated plant applies: `none`, `const:D`,
-    /// `random:SEED` (default const:-0.2, i.e. −d_max).
-    #[arg(long, allow_hyphen_values = true)]
-    pub disturbance: Option<String>,
+    /// `--model`, `--formulas`, `--delta`.
+    #[command(flatten)]
+    pub model: ModelFlags,
+    /// `--x0`, `--disturbance`, `--t-max`.
+    #[command(flatten)]
+    pub start: StartFlags,
+    /// `--policy`, `--nc`, `--adversary`.
+    #[command(flatten)]
+    pub policy: PolicyFlags,
+    /// `--threads` (of the controller).
+    #[command(flatten)]
+    pub solver: SolverFlags,
     /// Clock mode (default realtime).
     #[arg(long, value_enum)]
-    pub mode: Option<ModeFlag>,
-    /// Stop after this many seconds of plant time if Θ is not reached (default 20).
-    #[arg(long, allow_negative_numbers = true)]
-    pub t_max: Option<f64>,
-    /// Which version of the paper's formulas (corrected, literal).
-    #[arg(long)]
-    pub formulas: Option<String>,
-    /// Inter-sampling time δ in seconds (default: the bound of Section VI-E).
-    #[arg(long, allow_negative_numbers = true)]
-    pub delta: Option<f64>,
+    pub mode: Option<ClockMode>,
     /// Plant watchdog timeout in seconds (realtime; default 2δ).
     #[arg(long, allow_negative_numbers = true)]
     pub watchdog_timeout: Option<f64>,
@@ -81,7 +42,7 @@ pub struct RunArgs {
     pub config: Option<PathBuf>,
     /// Start the simulator (`sim`) or wait for an external plant.
     #[arg(long, value_enum)]
-    pub plant: Option<PlantFlag>,
+    pub plant: Option<PlantSource>,
     /// Directory for the run directories (scenario, MCAP, statistics).
     #[arg(long, default_value = "runs")]
     pub output_dir: PathBuf,
@@ -94,10 +55,6 @@ pub struct RunArgs {
     /// Do not print progress lines.
     #[arg(long)]
     pub quiet: bool,
-    /// The system to run (a registered model's name; overrides the config
-    /// file's `model`; default: the binary's first).
-    #[arg(long)]
-    pub model: Option<String>,
     /// Run the plant and the controller under SCHED_FIFO with this
     /// priority (1–99; never the recorder or the launcher).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(i32).range(1..=99))]
@@ -142,7 +99,7 @@ pub fn resolve_for<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
-    let mut disturbance_given = args.disturbance.is_some();
+    let mut disturbance_given = args.start.disturbance.is_some();
     let mut s = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -159,81 +116,23 @@ where
     if !disturbance_given {
         s.disturbance = system.default_disturbance().to_string();
     }
-    if let Some(formulas) = &args.formulas {
-        s.formulas = formulas
-            .parse()
-            .map_err(|message: String| bad_input(format!("--formulas: {message}")))?;
-    }
-    if args.delta.is_some() {
-        s.delta = args.delta;
-    }
-    let params = params_of(system, &s).map_err(|e| model_error(&e))?;
-    let design = system.design(&params, s.delta).map_err(|e| {
-        if e.key == "delta" {
-            bad_input(format!("--delta: {}", e.reason))
-        } else {
-            model_error(&e)
-        }
-    })?;
-    let d_max = smallest(&design.disturbance_max());
-    if let Some(x0) = &args.x0 {
-        let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
-        let x = parse_state::<N>(x0, &names, |x| system.check_x0(&design, x))?;
+    let flags = ScenarioFlags {
+        model: &args.model,
+        start: &args.start,
+        policy: &args.policy,
+        solver: &args.solver,
+    };
+    let (design, flag_x0) = apply_model_flags(system, &mut s, &flags)?;
+    if let Some(x) = flag_x0 {
         // A flag's x0 is written normalised (the unicycle: θ wrapped), as
         // the launcher always wrote it; a config file's as given.
         s.x0 = design.normalize_state(&x).as_slice().to_vec();
     }
-    if let Some(disturbance) = &args.disturbance {
-        parse_disturbance(disturbance, d_max)?;
-        s.disturbance = disturbance.clone();
-    }
-    if let Some(t_max) = args.t_max {
-        if !(t_max.is_finite() && t_max > 0.0) {
-            return Err(bad_input(format!(
-                "--t-max {t_max}: must be a positive number of seconds"
-            )));
-        }
-        s.t_max = t_max;
-    }
-    if let Some(policy) = args.policy {
-        s.policy = match policy {
-            PolicyKind::Kaux => ScenarioPolicy::Kaux,
-            PolicyKind::Mpc => ScenarioPolicy::Mpc,
-        };
-    }
-    if let Some(nc) = args.nc {
-        if nc == 0 {
-            return Err(bad_input(
-                "--nc 0: the control horizon needs at least one interval",
-            ));
-        }
-        if nc > NC_MAX {
-            return Err(bad_input(format!(
-                "--nc {nc}: at most {NC_MAX} intervals (the solver's limit)"
-            )));
-        }
-        s.nc = nc;
-    }
-    if let Some(adversary) = args.adversary {
-        s.adversary = match adversary {
-            AdversaryKind::Default => ScenarioAdversary::Default,
-            AdversaryKind::Strong => ScenarioAdversary::Strong,
-        };
-    }
-    if let Some(threads) = args.threads {
-        s.threads = threads;
-    }
     if let Some(mode) = args.mode {
-        s.mode = match mode {
-            ModeFlag::Realtime => ClockMode::Realtime,
-            ModeFlag::Lockstep => ClockMode::Lockstep,
-        };
+        s.mode = mode;
     }
     if let Some(plant) = args.plant {
-        s.plant = match plant {
-            PlantFlag::Sim => PlantSource::Sim,
-            PlantFlag::External => PlantSource::External,
-        };
+        s.plant = plant;
     }
     if args.watchdog_timeout.is_some() {
         s.watchdog_timeout = args.watchdog_timeout;
@@ -244,27 +143,101 @@ where
             return Err(bad_input("--run-id '': must not be empty"));
         }
     }
+    let run = check_scenario(system, &mut s, design)?;
+    if s.run_id.is_empty() {
+        s.run_id = shared::contract::generated_run_id("run");
+    }
+    Ok((s, run))
+}
+
+/// The flags `run` and `sim` share, by concern.
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioFlags<'a> {
+    /// `--model`, `--formulas`, `--delta`.
+    pub model: &'a ModelFlags,
+    /// `--x0`, `--disturbance`, `--t-max`.
+    pub start: &'a StartFlags,
+    /// `--policy`, `--nc`, `--adversary`.
+    pub policy: &'a PolicyFlags,
+    /// `--threads`.
+    pub solver: &'a SolverFlags,
+}
+
+/// Sets the shared flags' values in `s` (over its defaults or config
+/// file), each checked with the error naming the flag and its value, and
+/// builds the design they name. Returns the design and `--x0` as parsed
+/// (not normalised: `run` writes it normalised, `sim` normalises its start
+/// state once, whichever way it was given).
+pub fn apply_model_flags<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    s: &mut Scenario,
+    flags: &ScenarioFlags<'_>,
+) -> anyhow::Result<(S::Design, Option<State<N>>)>
+where
+    S: System<N, M, P>,
+{
+    if let Some(formulas) = &flags.model.formulas {
+        s.formulas = formulas
+            .parse()
+            .map_err(|message: String| bad_input(format!("--formulas: {message}")))?;
+    }
+    if flags.model.delta.is_some() {
+        s.delta = flags.model.delta;
+    }
+    let params = params_of(system, s).map_err(|e| model_error(&e))?;
+    let design = system.design(&params, s.delta).map_err(|e| {
+        if e.key == "delta" {
+            bad_input(format!("--delta: {}", e.reason))
+        } else {
+            model_error(&e)
+        }
+    })?;
+    let d_max = smallest(&design.disturbance_max());
+    let x0 = match &flags.start.x0 {
+        Some(text) => {
+            let names: Vec<&str> = system.state_components().iter().map(|c| c.name).collect();
+            let x = parse_state::<N>(text, &names, |x| system.check_x0(&design, x))?;
+            s.x0 = x.as_slice().to_vec();
+            Some(x)
+        }
+        None => None,
+    };
+    if let Some(disturbance) = &flags.start.disturbance {
+        parse_disturbance(disturbance, d_max)?;
+        s.disturbance = disturbance.clone();
+    }
+    flags.start.apply_t_max(s)?;
+    flags.policy.apply(s)?;
+    flags.solver.apply(s)?;
+    Ok((design, x0))
+}
+
+/// Validates the whole scenario (the config file's values the flags did
+/// not replace) and the model's part of it, with errors naming the flag
+/// and the key; fills in the resolved x0 and the model's name.
+pub fn check_scenario<S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    s: &mut Scenario,
+    design: S::Design,
+) -> anyhow::Result<ModelRun<S::Design, N>>
+where
+    S: System<N, M, P>,
+{
     s.validate().map_err(|e| {
         let flag = e.key.replace('_', "-");
         bad_input(format!("--{flag} (or key {} in --config): {e}", e.key))
     })?;
     let x0 = x0_of(system, &design, &s.x0).map_err(|e| model_error(&e))?;
     let disturbance = s
-        .disturbance_spec_within(d_max)
+        .disturbance_spec_within(smallest(&design.disturbance_max()))
         .map_err(|e| model_error(&ParamInvalid::from(e)))?;
     s.x0 = x0.as_slice().to_vec();
     s.model.name = system.name().to_string();
-    if s.run_id.is_empty() {
-        s.run_id = shared::contract::generated_run_id("run");
-    }
-    Ok((
-        s,
-        ModelRun {
-            design,
-            x0,
-            disturbance,
-        },
-    ))
+    Ok(ModelRun {
+        design,
+        x0,
+        disturbance,
+    })
 }
 
 /// Parses `ROLE=K` of `--cpu`.
@@ -311,7 +284,10 @@ mod tests {
         std::fs::write(&config, "t_max = 5.0\nmode = \"lockstep\"\nnc = 3\n").unwrap();
         let args = RunArgs {
             config: Some(config.clone()),
-            t_max: Some(7.0),
+            start: StartFlags {
+                t_max: Some(7.0),
+                ..StartFlags::default()
+            },
             run_id: Some("a".into()),
             ..RunArgs::default()
         };
@@ -324,7 +300,10 @@ mod tests {
         let error = resolve(&args).unwrap_err().to_string();
         assert!(error.contains("speed"), "{error}");
         let bad = RunArgs {
-            x0: Some("1,2".into()),
+            start: StartFlags {
+                x0: Some("1,2".into()),
+                ..StartFlags::default()
+            },
             ..RunArgs::default()
         };
         assert!(resolve(&bad)

@@ -29,7 +29,6 @@ use crate::launcher::children::ChildProcess;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use compare::Comparison;
-use controller::policy::{AdversaryKind, PolicyKind};
 use drive::DriveSettings;
 use plant::runtime::PlantPorts;
 use report::{ReplaySummary, Setup};
@@ -58,15 +57,9 @@ pub struct ReplayArgs {
     /// Start the controller, or wait for an external one.
     #[arg(long, value_enum, default_value_t = ControllerFlag::Start)]
     pub controller: ControllerFlag,
-    /// Replace the recorded policy.
-    #[arg(long, value_enum)]
-    pub policy: Option<PolicyKind>,
-    /// Replace the recorded `N_c`.
-    #[arg(long)]
-    pub nc: Option<usize>,
-    /// Replace the recorded adversary.
-    #[arg(long, value_enum)]
-    pub adversary: Option<AdversaryKind>,
+    /// `--policy`, `--nc`, `--adversary`: replace the recorded values.
+    #[command(flatten)]
+    pub policy: shared::flags::PolicyFlags,
     /// Run id of the replay's services (default: generated, `replay-…`).
     #[arg(long)]
     pub run_id: Option<String>,
@@ -148,9 +141,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| shared::contract::generated_run_id("replay"));
     let overrides = peer::Overrides {
-        policy: args.policy,
-        nc: args.nc,
-        adversary: args.adversary,
+        policy: args.policy.policy,
+        nc: args.policy.nc,
+        adversary: args.policy.adversary,
     };
     let scenario = peer::controller_scenario(&recorded, &overrides, &run_id)?;
     let names = ServiceNames::new(&run_id).map_err(|e| bad_input(format!("--run-id: {e}")))?;

@@ -10,9 +10,8 @@
 //! run.
 
 use crate::exit::bad_input;
-use controller::policy::{AdversaryKind, PolicyKind};
 use recorder::read::RecordedRun;
-use shared::scenario::{Scenario, ScenarioAdversary, ScenarioPolicy};
+use shared::scenario::{AdversaryKind, PolicyKind, Scenario};
 
 /// Values the replay changes in the recorded configuration.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -46,19 +45,13 @@ pub fn controller_scenario(
         }
     };
     if let Some(policy) = overrides.policy {
-        scenario.policy = match policy {
-            PolicyKind::Kaux => ScenarioPolicy::Kaux,
-            PolicyKind::Mpc => ScenarioPolicy::Mpc,
-        };
+        scenario.policy = policy;
     }
     if let Some(nc) = overrides.nc {
         scenario.nc = nc;
     }
     if let Some(adversary) = overrides.adversary {
-        scenario.adversary = match adversary {
-            AdversaryKind::Default => ScenarioAdversary::Default,
-            AdversaryKind::Strong => ScenarioAdversary::Strong,
-        };
+        scenario.adversary = adversary;
     }
     scenario.run_id = run_id.to_string();
     scenario.validate().map_err(|e| {
@@ -81,14 +74,14 @@ fn from_metadata(run: &RecordedRun) -> anyhow::Result<Scenario> {
     let invalid =
         |key: &str, value: &str| bad_input(format!("{file}: metadata 'run' {key} = '{value}'"));
     let policy = match get("policy")? {
-        "kaux" => ScenarioPolicy::Kaux,
-        "mpc" => ScenarioPolicy::Mpc,
+        "kaux" => PolicyKind::Kaux,
+        "mpc" => PolicyKind::Mpc,
         other => return Err(invalid("policy", other)),
     };
     let nc = get("nc")?;
     let adversary = match get("adversary")? {
-        "default" => ScenarioAdversary::Default,
-        "strong" => ScenarioAdversary::Strong,
+        "default" => AdversaryKind::Default,
+        "strong" => AdversaryKind::Strong,
         other => return Err(invalid("adversary", other)),
     };
     let formulas = get("formulas")?;
@@ -132,10 +125,7 @@ mod tests {
             &[],
         );
         let s = controller_scenario(&recorded, &Overrides::default(), "new").expect("valid");
-        assert_eq!(
-            (s.policy, s.nc, s.delta),
-            (ScenarioPolicy::Mpc, 3, Some(0.01))
-        );
+        assert_eq!((s.policy, s.nc, s.delta), (PolicyKind::Mpc, 3, Some(0.01)));
         assert_eq!(s.run_id, "new");
         let changed = Overrides {
             policy: Some(PolicyKind::Kaux),
@@ -145,7 +135,7 @@ mod tests {
         let s = controller_scenario(&recorded, &changed, "new").expect("valid");
         assert_eq!(
             (s.policy, s.nc, s.adversary),
-            (ScenarioPolicy::Kaux, 1, ScenarioAdversary::Strong)
+            (PolicyKind::Kaux, 1, AdversaryKind::Strong)
         );
     }
 
@@ -162,7 +152,7 @@ mod tests {
             ],
         );
         let s = controller_scenario(&recorded, &Overrides::default(), "r").expect("valid");
-        assert_eq!(s.policy, ScenarioPolicy::Kaux);
+        assert_eq!(s.policy, PolicyKind::Kaux);
         assert_eq!(s.delta, Some(0.012));
         assert_eq!(s.formulas.to_string(), "literal");
     }
