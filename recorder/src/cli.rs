@@ -280,7 +280,10 @@ fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow:
             // After a write error the writer writes nothing more (the file
             // stays readable up to the last flush); after an IPC error it
             // can still finish the file.
-            let _ = recording.log(LogLevel::Error, &format!("recording failed: {error}"));
+            let _ = recording.log(
+                LogLevel::Error,
+                &format!("recording failed: {}", with_causes(&error)),
+            );
             let _ = recording.finish();
             Err(error)
         }
@@ -291,7 +294,7 @@ fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow:
             writes
         }
         Err(error) => {
-            let text = format!("recording failed: {error}");
+            let text = format!("recording failed: {}", with_causes(&error));
             subscriptions.publish_event(EventLevel::Error, EventCode::Stopping, &text);
             // Handled here, not by `main`: after a SIGTERM `main` would
             // take any error for one caused by the signal and exit 143,
@@ -313,4 +316,17 @@ fn record(args: RecordArgs, model: &RecordingModel, scene: SceneKind) -> anyhow:
     summary.push_str(&format!("; {} flushes", writes.flushes));
     eprintln!("{summary}");
     Ok(Exit::Success.into())
+}
+
+/// `error: its source: …`, the whole chain on one line (iceoryx2's error
+/// is the source of the recorder's own).
+fn with_causes(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(source) = cause {
+        text.push_str(": ");
+        text.push_str(&source.to_string());
+        cause = source.source();
+    }
+    text
 }

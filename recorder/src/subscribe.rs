@@ -17,14 +17,17 @@
 use crate::foxglove::LogLevel;
 use crate::recording::Recording;
 use crate::writer::RecordingWriteError;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::waitset::{
+    WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
+};
 use shared::contract::liveness::{Liveness, PeerChange};
-use shared::contract::ports;
+use shared::contract::ports::{self, PortCreateError, PortOpenError};
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
     ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
@@ -35,35 +38,33 @@ use std::fmt::Debug;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
-/// The services of a run could not be opened.
+/// The services of a run could not be opened; the contract's (and so
+/// iceoryx2's) error is the source.
 #[derive(Debug, Error)]
 pub enum SubscribeError {
     /// The iceoryx2 node could not be created.
-    #[error("cannot create the iceoryx2 node: {0}")]
-    Node(String),
+    #[error("cannot create the iceoryx2 node")]
+    Node(#[source] PortOpenError),
     /// A service could not be opened or created (e.g. a peer created it
     /// with an incompatible payload type or smaller QoS).
-    #[error("cannot open service '{service}': {reason}")]
+    #[error("cannot open service '{service}'")]
     Service {
         /// The service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// The contract's error.
+        #[source]
+        source: PortOpenError,
     },
     /// A port (subscriber, listener, publisher, notifier) could not be
     /// created.
-    #[error("cannot create a {port} on '{service}': {reason}")]
+    #[error("cannot create a {port} on '{service}'", port = .source.port())]
     Port {
-        /// Which kind of port.
-        port: &'static str,
         /// The service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error, which also says the port's kind.
+        #[source]
+        source: PortCreateError,
     },
-    /// The WaitSet could not be created or a listener attached.
-    #[error("cannot set up the wait set: {0}")]
-    WaitSet(String),
 }
 
 /// Recording stopped because of an error.
@@ -72,9 +73,33 @@ pub enum RunError {
     /// Writing the file failed (what was flushed stays readable).
     #[error(transparent)]
     Write(#[from] RecordingWriteError),
-    /// Receiving from a service or waiting failed.
-    #[error("iceoryx2 failed while recording: {0}")]
-    Ipc(String),
+    /// Receiving from a service failed.
+    #[error("iceoryx2 failed while recording: receiving on '{service}'")]
+    Receive {
+        /// The service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ReceiveError,
+    },
+    /// The wait set could not be created.
+    #[error("iceoryx2 failed while recording: creating the wait set")]
+    WaitSetCreate(#[source] WaitSetCreateError),
+    /// A listener could not be attached to the wait set.
+    #[error("iceoryx2 failed while recording: attaching a listener to the wait set")]
+    Attach(#[source] WaitSetAttachmentError),
+    /// Waiting on the wait set failed.
+    #[error("iceoryx2 failed while recording: waiting")]
+    Wait(#[source] WaitSetRunError),
+    /// Consuming a listener's notifications failed.
+    #[error("iceoryx2 failed while recording: the listener of '{service}'")]
+    Listener {
+        /// The service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ListenerWaitError,
+    },
 }
 
 /// Why the loop ended normally.
@@ -89,6 +114,7 @@ pub enum StopReason {
 }
 
 struct Subscription<P: Debug + ZeroCopySend + 'static> {
+    name: String,
     subscriber: Subscriber<ipc::Service, P, ()>,
     listener: Listener<ipc::Service>,
 }
@@ -102,9 +128,9 @@ fn open_pubsub<P: Debug + ZeroCopySend + Copy + 'static>(
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, P, ()>,
     SubscribeError,
 > {
-    ports::open_pubsub::<P>(node, name, qos).map_err(|error| SubscribeError::Service {
+    ports::open_pubsub::<P>(node, name, qos).map_err(|source| SubscribeError::Service {
         service: name.to_string(),
-        reason: error.to_string(),
+        source,
     })
 }
 
@@ -113,28 +139,28 @@ fn open_event(
     name: &str,
     qos: &Qos,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, SubscribeError> {
-    ports::open_event(node, name, qos).map_err(|error| SubscribeError::Service {
+    ports::open_event(node, name, qos).map_err(|source| SubscribeError::Service {
         service: name.to_string(),
-        reason: error.to_string(),
+        source,
     })
 }
 
 impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
     fn open(node: &Node<ipc::Service>, name: &str, qos: &Qos) -> Result<Self, SubscribeError> {
-        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
-            port,
+        let port_error = |source: PortCreateError| SubscribeError::Port {
             service: name.to_string(),
-            reason: format!("{error:?}"),
+            source,
         };
         let subscriber = open_pubsub::<P>(node, name, qos)?
             .subscriber_builder()
             .create()
-            .map_err(|e| port_error("subscriber", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         let listener = open_event(node, name, qos)?
             .listener_builder()
             .create()
-            .map_err(|e| port_error("listener", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         Ok(Self {
+            name: name.to_string(),
             subscriber,
             listener,
         })
@@ -156,7 +182,12 @@ impl<P: Debug + ZeroCopySend + Copy + 'static> Subscription<P> {
                     count += 1;
                 }
                 Ok(None) => return Ok(count),
-                Err(error) => return Err(RunError::Ipc(format!("receive: {error:?}"))),
+                Err(source) => {
+                    return Err(RunError::Receive {
+                        service: self.name.clone(),
+                        source,
+                    })
+                }
             }
         }
     }
@@ -209,32 +240,31 @@ impl Subscriptions {
     pub fn open(names: &ServiceNames) -> Result<Self, SubscribeError> {
         // The contract's node constructor: named after the role (visible in
         // iceoryx2's node list) and with iceoryx2's log level at Error.
-        let node = ports::create_run_node(&names.run_id, "recorder")
-            .map_err(|error| SubscribeError::Node(error.to_string()))?;
+        let node =
+            ports::create_run_node(&names.run_id, "recorder").map_err(SubscribeError::Node)?;
         // iceoryx2 installs its SIGINT/SIGTERM handler on the first check;
         // do it before subscribing, so a launcher that sees the subscriber
         // and stops the run at once cannot kill the recorder with the
         // default signal action (the file would be left unfinished).
         let signalled_at_open = node.wait(Duration::ZERO).is_err();
-        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
-            port,
+        let port_error = |source: PortCreateError| SubscribeError::Port {
             service: names.events.clone(),
-            reason: format!("{error:?}"),
+            source,
         };
         let event_publisher = open_pubsub::<Event>(&node, &names.events, &EVENTS_QOS)?
             .publisher_builder()
             .create()
-            .map_err(|e| port_error("publisher", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         let event_notifier = open_event(&node, &names.events, &EVENTS_QOS)?
             .notifier_builder()
             .create()
-            .map_err(|e| port_error("notifier", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         // Before the state subscriber, which the launcher waits for: a
         // lockstep plant then always sees this recorder's progress service.
         let progress = ports::Sender::open(&node, &names.recorder_progress, &RECORDER_PROGRESS_QOS)
-            .map_err(|error| SubscribeError::Service {
+            .map_err(|source| SubscribeError::Service {
                 service: names.recorder_progress.clone(),
-                reason: error.to_string(),
+                source,
             })?;
         Ok(Self {
             progress,
@@ -323,20 +353,20 @@ impl Subscriptions {
     ) -> Result<StopReason, RunError> {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
-            .map_err(|error| RunError::Ipc(format!("wait set: {error:?}")))?;
+            .map_err(RunError::WaitSetCreate)?;
         let listeners = [
-            &self.state.listener,
-            &self.command.listener,
-            &self.diagnostics.listener,
-            &self.ground_truth.listener,
-            &self.events.listener,
+            (&self.state.listener, &self.state.name),
+            (&self.command.listener, &self.command.name),
+            (&self.diagnostics.listener, &self.diagnostics.name),
+            (&self.ground_truth.listener, &self.ground_truth.name),
+            (&self.events.listener, &self.events.name),
         ];
         let mut guards = Vec::with_capacity(listeners.len());
-        for listener in listeners {
+        for (listener, _) in listeners {
             guards.push(
                 waitset
                     .attach_notification(listener)
-                    .map_err(|error| RunError::Ipc(format!("attach listener: {error:?}")))?,
+                    .map_err(RunError::Attach)?,
             );
         }
         let mut stop_at: Option<Instant> = None;
@@ -371,11 +401,14 @@ impl Subscriptions {
             }
             let result = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
-                .map_err(|error| RunError::Ipc(format!("wait: {error:?}")))?;
-            for listener in listeners {
+                .map_err(RunError::Wait)?;
+            for (listener, name) in listeners {
                 listener
                     .try_wait(|_| {})
-                    .map_err(|error| RunError::Ipc(format!("listener: {error:?}")))?;
+                    .map_err(|source| RunError::Listener {
+                        service: name.clone(),
+                        source,
+                    })?;
             }
             // iceoryx2 reports any EINTR of its wait as `Interrupt` (e.g.
             // the SIGCONT that resumes a SIGSTOPped recorder): only a real

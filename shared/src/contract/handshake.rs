@@ -536,9 +536,9 @@ pub struct ReportPublisher {
 impl ReportPublisher {
     /// Publishes `report` for run `run_id` and keeps it available.
     pub fn start(run_id: &str, report: PlantReport) -> Result<Self, PortOpenError> {
-        let names = super::ServiceNames::new(run_id).map_err(|e| PortOpenError::Name {
-            name: run_id.to_string(),
-            reason: e.to_string(),
+        let names = super::ServiceNames::new(run_id).map_err(|source| PortOpenError::RunId {
+            run_id: run_id.to_string(),
+            source,
         })?;
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -574,16 +574,13 @@ impl ReportPublisher {
                     }
                 }
             })
-            .map_err(|e| PortOpenError::Node {
-                role: "plant-report".into(),
-                reason: e.to_string(),
+            .map_err(|source| PortOpenError::Thread {
+                role: "plant-report",
+                source,
             })?;
-        let opened = ready_rx.recv().unwrap_or_else(|_| {
-            Err(PortOpenError::Node {
-                role: "plant-report".into(),
-                reason: "the report thread ended before opening its port".into(),
-            })
-        });
+        let opened = ready_rx.recv().unwrap_or(Err(PortOpenError::ThreadEnded {
+            role: "plant-report",
+        }));
         let guard = Self {
             stop,
             thread: Some(thread),
@@ -609,9 +606,9 @@ pub fn read_announcement(
     run_id: &str,
     timeout: Duration,
 ) -> Result<Option<ScenarioAnnouncement>, PortOpenError> {
-    let names = super::ServiceNames::new(run_id).map_err(|e| PortOpenError::Name {
-        name: run_id.to_string(),
-        reason: e.to_string(),
+    let names = super::ServiceNames::new(run_id).map_err(|source| PortOpenError::RunId {
+        run_id: run_id.to_string(),
+        source,
     })?;
     let receiver = super::ports::Receiver::<ScenarioAnnouncement>::open(
         node,

@@ -10,18 +10,20 @@
 
 use super::Qos;
 use crate::exit::Exit;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::port::ReceiveError;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::update_connections::{ConnectionFailure, UpdateConnections};
+use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::service::service_name::ServiceNameError;
 use std::fmt::Debug;
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::Duration;
@@ -37,24 +39,60 @@ pub type IpcNode = Node<ipc::Service>;
 /// helpers need no direct iceoryx2 dependency).
 pub use iceoryx2::prelude::ZeroCopySend;
 
-/// A topic cannot be opened.
-#[derive(Debug, Clone, PartialEq, Eq, Error)]
+/// A topic cannot be opened. Each variant keeps iceoryx2's error as its
+/// source (`{:#}` of an `anyhow` chain prints it after the message).
+#[derive(Debug, Error)]
 pub enum PortOpenError {
     /// The node cannot be created.
-    #[error("iceoryx2 node '{role}' cannot be created: {reason}")]
+    #[error("iceoryx2 node '{role}' cannot be created")]
     Node {
         /// The process role.
         role: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: NodeCreationFailure,
+    },
+    /// The name is not a valid iceoryx2 node name.
+    #[error("node name '{name}' is invalid")]
+    NodeName {
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SemanticStringError,
     },
     /// The name is not a valid iceoryx2 service name.
-    #[error("service name '{name}' is invalid: {reason}")]
+    #[error("service name '{name}' is invalid")]
     Name {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ServiceNameError,
+    },
+    /// The run id cannot name the run's services.
+    #[error("run id '{run_id}' cannot name services")]
+    RunId {
+        /// The run id.
+        run_id: String,
+        /// Why not.
+        #[source]
+        source: super::RunIdError,
+    },
+    /// A thread that owns a port cannot be started.
+    #[error("the {role} thread cannot be started")]
+    Thread {
+        /// What the thread does.
+        role: &'static str,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A thread that opens a port ended before it said whether it could.
+    #[error("the {role} thread ended before opening its port")]
+    ThreadEnded {
+        /// What the thread does.
+        role: &'static str,
     },
     /// The publish–subscribe service cannot be opened or created (e.g.
     /// `IncompatibleTypes` when a peer uses another payload layout).
@@ -77,27 +115,66 @@ pub enum PortOpenError {
     },
     /// A port (publisher, subscriber, notifier, listener) cannot be created,
     /// e.g. because the service's maximum number of ports is reached.
-    #[error("{port} on '{name}' cannot be created: {reason}")]
+    #[error("{port} on '{name}' cannot be created", port = .source.port())]
     Port {
-        /// Which port kind.
-        port: &'static str,
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error, which also says the port's kind.
+        #[source]
+        source: PortCreateError,
     },
 }
 
-/// Sending or receiving on an open topic failed.
-#[derive(Debug, Clone, PartialEq, Eq, Error)]
+/// iceoryx2's error for a port of one kind that cannot be created.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum PortCreateError {
+    /// A publisher.
+    #[error(transparent)]
+    Publisher(#[from] PublisherCreateError),
+    /// A subscriber.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberCreateError),
+    /// A notifier.
+    #[error(transparent)]
+    Notifier(#[from] NotifierCreateError),
+    /// A listener.
+    #[error(transparent)]
+    Listener(#[from] ListenerCreateError),
+}
+
+impl PortCreateError {
+    /// The port's kind: `publisher`, `subscriber`, `notifier`, `listener`.
+    pub fn port(&self) -> &'static str {
+        match self {
+            Self::Publisher(_) => "publisher",
+            Self::Subscriber(_) => "subscriber",
+            Self::Notifier(_) => "notifier",
+            Self::Listener(_) => "listener",
+        }
+    }
+}
+
+/// Sending or receiving on an open topic failed; iceoryx2's (or the OS's)
+/// error is the source.
+#[derive(Debug, Error)]
 pub enum PortIoError {
     /// `send_copy` failed.
-    #[error("sending on '{name}' failed: {reason}")]
+    #[error("sending on '{name}' failed")]
     Send {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SendError,
+    },
+    /// Connecting the subscribers that appeared since the last send failed.
+    #[error("connecting new subscribers of '{name}' failed")]
+    Connect {
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ConnectionFailure,
     },
     /// `notify` failed.
     #[error("notifying '{name}' failed")]
@@ -125,12 +202,22 @@ pub enum PortIoError {
         name: String,
     },
     /// Waiting on the event service failed (also on a termination signal).
-    #[error("waiting on '{name}' failed: {reason}")]
+    #[error("waiting on '{name}' failed")]
     Wait {
         /// The name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ListenerWaitError,
+    },
+    /// Polling the event service's socket failed.
+    #[error("polling '{name}' failed")]
+    Poll {
+        /// The name.
+        name: String,
+        /// The OS error of `ppoll(2)`.
+        #[source]
+        source: std::io::Error,
     },
 }
 
@@ -142,16 +229,16 @@ pub fn create_node(role: &str) -> Result<IpcNode, PortOpenError> {
     // Creating a node cleans up dead nodes, which would block for good on a
     // segment a killed creator never initialised (see super::stale).
     super::stale::remove_uninitialised_shared_memory(super::stale::HALF_CREATED_MIN_AGE);
-    let name = NodeName::new(role).map_err(|e| PortOpenError::Name {
+    let name = NodeName::new(role).map_err(|source| PortOpenError::NodeName {
         name: role.to_string(),
-        reason: reason(e),
+        source,
     })?;
     NodeBuilder::new()
         .name(&name)
         .create::<ipc::Service>()
-        .map_err(|e| PortOpenError::Node {
+        .map_err(|source| PortOpenError::Node {
             role: role.to_string(),
-            reason: reason(e),
+            source,
         })
 }
 
@@ -271,10 +358,6 @@ where
     ))
 }
 
-fn reason(error: impl Debug) -> String {
-    format!("{error:?}")
-}
-
 /// Opens (or creates) the publish–subscribe service `name` with `qos`.
 pub fn open_pubsub<T>(
     node: &IpcNode,
@@ -351,9 +434,9 @@ fn retry_if_half_created<F, E>(
 }
 
 fn service_name(name: &str) -> Result<ServiceName, PortOpenError> {
-    ServiceName::new(name).map_err(|e| PortOpenError::Name {
+    ServiceName::new(name).map_err(|source| PortOpenError::Name {
         name: name.to_string(),
-        reason: reason(e),
+        source,
     })
 }
 
@@ -401,21 +484,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
     /// Opens the topic `name` for sending.
     pub fn open(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
         let factory = open_pubsub::<T>(node, name, qos)?;
-        let port = |port: &'static str| {
-            move |e: &dyn Debug| PortOpenError::Port {
-                port,
-                name: name.to_string(),
-                reason: reason(e),
-            }
+        let port = |source: PortCreateError| PortOpenError::Port {
+            name: name.to_string(),
+            source,
         };
         let publisher = factory
             .publisher_builder()
             .create()
-            .map_err(|e| port("publisher")(&e))?;
+            .map_err(|e| port(e.into()))?;
         let notifier = open_event(node, name, qos)?
             .notifier_builder()
             .create()
-            .map_err(|e| port("notifier")(&e))?;
+            .map_err(|e| port(e.into()))?;
         Ok(Self {
             name: name.to_string(),
             factory,
@@ -428,9 +508,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
     pub fn send(&self, value: T) -> Result<(), PortIoError> {
         self.publisher
             .send_copy(value)
-            .map_err(|e| PortIoError::Send {
+            .map_err(|source| PortIoError::Send {
                 name: self.name.clone(),
-                reason: reason(e),
+                source,
             })?;
         self.notify()
     }
@@ -452,9 +532,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
     pub fn update_connections(&self) -> Result<(), PortIoError> {
         self.publisher
             .update_connections()
-            .map_err(|e| PortIoError::Send {
+            .map_err(|source| PortIoError::Connect {
                 name: self.name.clone(),
-                reason: reason(e),
+                source,
             })
     }
 
@@ -482,19 +562,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// Opens the topic `name` for receiving.
     pub fn open(node: &IpcNode, name: &str, qos: &Qos) -> Result<Self, PortOpenError> {
         let factory = open_pubsub::<T>(node, name, qos)?;
-        let port = |port: &'static str, e: &dyn Debug| PortOpenError::Port {
-            port,
+        let port = |source: PortCreateError| PortOpenError::Port {
             name: name.to_string(),
-            reason: reason(e),
+            source,
         };
         let subscriber = factory
             .subscriber_builder()
             .create()
-            .map_err(|e| port("subscriber", &e))?;
+            .map_err(|e| port(e.into()))?;
         let listener = open_event(node, name, qos)?
             .listener_builder()
             .create()
-            .map_err(|e| port("listener", &e))?;
+            .map_err(|e| port(e.into()))?;
         Ok(Self {
             name: name.to_string(),
             factory,
@@ -538,9 +617,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         } else {
             self.listener.timed_wait(|_| {}, timeout)
         };
-        result.map(|_| ()).map_err(|e| PortIoError::Wait {
+        result.map(|_| ()).map_err(|source| PortIoError::Wait {
             name: self.name.clone(),
-            reason: reason(e),
+            source,
         })
     }
 
@@ -559,10 +638,6 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         if timeout < MIN_WAIT {
             return self.wait(timeout);
         }
-        let wait_error = |e: &dyn Debug| PortIoError::Wait {
-            name: self.name.clone(),
-            reason: reason(e),
-        };
         // SAFETY: the handle is only polled, never closed or stored; the
         // listener owning it outlives the call.
         let fd = unsafe { self.listener.file_descriptor().native_handle() };
@@ -581,7 +656,10 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         if polled < 0 {
             let error = std::io::Error::last_os_error();
             if error.kind() != std::io::ErrorKind::Interrupted {
-                return Err(wait_error(&error));
+                return Err(PortIoError::Poll {
+                    name: self.name.clone(),
+                    source: error,
+                });
             }
             if fetch_termination().is_some() {
                 return Err(PortIoError::Terminated {
@@ -590,7 +668,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
             }
         }
         // Consume the notification so the socket is not readable next time.
-        self.listener.try_wait(|_| {}).map_err(|e| wait_error(&e))?;
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|source| PortIoError::Wait {
+                name: self.name.clone(),
+                source,
+            })?;
         Ok(())
     }
 
