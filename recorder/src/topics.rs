@@ -145,4 +145,23 @@ mod tests {
             assert_eq!(Topic::ALL[topic.index()], topic);
         }
     }
+
+    #[test]
+    fn the_solve_status_description_lists_the_contracts_words() {
+        let schema: serde_json::Value =
+            serde_json::from_str(Topic::Diagnostics.schema()).expect("schema parses");
+        let text = schema["properties"]["solve_status"]["description"]
+            .as_str()
+            .expect("a description");
+        let words = shared::contract::SolveStatusWord::ALL
+            .iter()
+            .map(|word| word.name())
+            .collect::<Vec<_>>();
+        let (last, rest) = words.split_last().expect("statuses");
+        let listed = format!("solver status: {} or {last} ", rest.join(", "));
+        assert!(
+            text.starts_with(&listed),
+            "{text:?} should start {listed:?}"
+        );
+    }
 }
