@@ -87,11 +87,13 @@ fn a_dead_plant_ends_the_run_within_the_grace() {
     let launcher = external_launcher(&id, &dir, "lockstep", &[]);
     let names = ServiceNames::new(&id).unwrap();
     let node = create_node("test-watcher").unwrap();
-    let states = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    wait_until("sample 4", WAIT, || {
-        std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.sequence >= 4)
+    let commands = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
+    // The answer to sample 4 is what sends the plant into its hang (it
+    // stops before publishing sample 5): the plant is killed while
+    // hanging, not while a sample is in flight.
+    wait_until("the answer to sample 4", WAIT, || {
+        std::iter::from_fn(|| commands.receive().ok().flatten()).any(|c| c.answers_sequence >= 4)
     });
-    std::thread::sleep(Duration::from_millis(300));
     plant.kill().unwrap();
     let killed = Instant::now();
     let _ = plant.wait();
