@@ -10,8 +10,10 @@
 //!   samples' `WATCHDOG` flag and the witnessed commands); the lockstep
 //!   plant publishes no new sample until a controller answers again;
 //! * **no sample lost**: every state sample the plant published while a
-//!   recorder was alive (from the recorder's `started` event + margin to
-//!   its kill − flush interval − margin) is in one of the MCAP segments;
+//!   recorder was alive (from the recorder's `started` event + margin; for
+//!   a killed recorder up to the newest sample its segment holds, so how
+//!   long it was descheduled before the kill does not matter) is in one of
+//!   the MCAP segments;
 //! * **recovery**: the run still reaches Θ, with no manual cleanup of
 //!   shared memory in between.
 //!
@@ -152,8 +154,10 @@ impl Witness {
 }
 
 /// `(generation, sequence)` of every state message in the segments, in order.
-fn recorded_states(base: &Path) -> HashSet<(u32, u64)> {
-    let mut out = HashSet::new();
+/// The `(generation, sequence)` of every state sample in the MCAP
+/// segments of `base`, one set per segment (in segment order).
+fn recorded_states(base: &Path) -> Vec<HashSet<(u32, u64)>> {
+    let mut out = Vec::new();
     let mut generation = 0u32;
     let mut last: Option<u64> = None;
     for index in 0.. {
@@ -161,8 +165,10 @@ fn recorded_states(base: &Path) -> HashSet<(u32, u64)> {
         let Ok(bytes) = std::fs::read(&path) else {
             break;
         };
+        let mut segment = HashSet::new();
         let Ok(stream) = MessageStream::new_with_options(&bytes, Options::IgnoreEndMagic.into())
         else {
+            out.push(segment);
             continue;
         };
         for message in stream.map_while(Result::ok) {
@@ -174,8 +180,9 @@ fn recorded_states(base: &Path) -> HashSet<(u32, u64)> {
                 generation += 1;
             }
             last = Some(sequence);
-            out.insert((generation, sequence));
+            segment.insert((generation, sequence));
         }
+        out.push(segment);
     }
     out
 }
@@ -329,12 +336,25 @@ fn check_recording(
     end: Instant,
     report: &mut TrialReport,
 ) {
-    let recorded = recorded_states(&run.mcap);
-    let slack = MARGIN + Duration::from_secs_f64(FLUSH_S);
+    let segments = recorded_states(&run.mcap);
+    let recorded: HashSet<(u32, u64)> = segments.iter().flatten().copied().collect();
+    // The killed recorder's window ends at the newest sample its segment
+    // holds, as the witness saw it. Samples arrive in order, so every
+    // sample the witness saw before that one reached the recorder too, and
+    // one missing from the file is lost, however long the recorder was
+    // descheduled before the kill (a window ending a fixed time before the
+    // kill counted a recorder descheduled for longer as losing samples).
+    let killed_recorder_stop = segments.first().and_then(|first| {
+        w.samples
+            .iter()
+            .filter(|s| first.contains(&(s.generation, s.sequence)))
+            .map(|s| s.at)
+            .max()
+    });
     let mut windows = Vec::new();
     for (i, &started) in w.recorder_started.iter().enumerate() {
         let stop = if victim == Role::Recorder && i == 0 {
-            killed_at.checked_sub(slack).unwrap_or(started)
+            killed_recorder_stop.unwrap_or(started).min(killed_at)
         } else {
             end
         };

@@ -133,13 +133,28 @@ fn survives_a_restart(mode: &str) {
         &shared::contract::STATE_QOS,
     )
     .unwrap();
+    let events = shared::contract::ports::Receiver::<shared::contract::Event>::open(
+        &node,
+        &names.events,
+        &shared::contract::EVENTS_QOS,
+    )
+    .unwrap();
     wait_until("sample 10", Duration::from_secs(30), || {
         std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.sequence >= 10)
     });
     plant.kill().unwrap();
     let _ = plant.wait();
     let killed = Instant::now();
-    std::thread::sleep(Duration::from_millis(500));
+    // The new plant starts once the run has seen the old one die (the
+    // `peer_gone` the recording must show), not after a guessed pause.
+    wait_until(
+        "peer_gone of the killed plant",
+        Duration::from_secs(30),
+        || {
+            std::iter::from_fn(|| events.receive().ok().flatten())
+                .any(|e| e.event_code() == Some(shared::contract::EventCode::PeerGone))
+        },
+    );
     let mut plant = python_plant(&id);
     let plant_code = wait_exit(&mut plant, Duration::from_secs(60));
     let output = launcher.wait_with_output().unwrap();
@@ -249,7 +264,22 @@ fn the_python_lockstep_plant_waits_for_the_recorder_and_loses_no_sample() {
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    // The controller and the plant start once the recorder subscribes to
+    // the states (so it sees the first one), not after a guessed pause.
+    let names = shared::contract::ServiceNames::new(&id).unwrap();
+    let witness = shared::contract::ports::create_node("test-lossless-witness").unwrap();
+    wait_until(
+        "the recorder's state subscriber",
+        Duration::from_secs(30),
+        || {
+            shared::contract::ports::port_counts::<shared::contract::StateSample>(
+                &witness,
+                &names.state,
+                &shared::contract::STATE_QOS,
+            )
+            .is_ok_and(|(subscribers, _)| subscribers >= 1)
+        },
+    );
     let mut controller = spawn(&["controller", "--run-id", &id, "--scenario", scenario]);
     let mut plant = python_script("tests/python_plant/fast_lockstep_plant.py")
         .args(["--run-id", &id])
