@@ -140,6 +140,9 @@ pub fn simulate(
 
 /// The unicycle's `sim` start state when `--x0` is not given (on the rim
 /// in quadrant II, heading at the origin).
+// The rounded numbers `sim` has always started from (its golden outputs
+// depend on these bits), not 1/√2 and π/4.
+#[allow(clippy::approx_constant)]
 pub const UNICYCLE_SIM_X0: [f64; 3] = [-0.7071, 0.7071, -0.7854];
 
 /// Parses `--x0` as `N` comma-separated finite numbers named by
