@@ -21,12 +21,15 @@
 use crate::foxglove::LogLevel;
 use crate::recording::Recording;
 use crate::writer::RecordingWriteError;
+use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::waitset::{
+    WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
+};
 use shared::contract::liveness::{Liveness, PeerChange};
-use shared::contract::ports::{self, PortIoError, PortOpenError, Receiver};
+use shared::contract::ports::{self, PortCreateError, PortIoError, PortOpenError, Receiver};
 use shared::contract::{
     state_flags, Command, Diagnostics, Event, EventCode, EventLevel, EventSource, GroundTruth, Qos,
     ServiceNames, StateSample, COMMAND_QOS, DIAGNOSTICS_QOS, EVENTS_QOS, GROUND_TRUTH_QOS,
@@ -37,35 +40,33 @@ use std::fmt::Debug;
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
-/// The services of a run could not be opened.
+/// The services of a run could not be opened; the contract's (and so
+/// iceoryx2's) error is the source.
 #[derive(Debug, Error)]
 pub enum SubscribeError {
     /// The iceoryx2 node could not be created.
-    #[error("cannot create the iceoryx2 node: {0}")]
-    Node(String),
+    #[error("cannot create the iceoryx2 node")]
+    Node(#[source] PortOpenError),
     /// A service could not be opened or created (e.g. a peer created it
     /// with an incompatible payload type or smaller QoS).
-    #[error("cannot open service '{service}': {reason}")]
+    #[error("cannot open service '{service}'")]
     Service {
         /// The service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// The contract's error.
+        #[source]
+        source: PortOpenError,
     },
     /// A port (subscriber, listener, publisher, notifier) could not be
     /// created.
-    #[error("cannot create a {port} on '{service}': {reason}")]
+    #[error("cannot create a {port} on '{service}'", port = .source.port())]
     Port {
-        /// Which kind of port.
-        port: &'static str,
         /// The service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error, which also says the port's kind.
+        #[source]
+        source: PortCreateError,
     },
-    /// The WaitSet could not be created or a listener attached.
-    #[error("cannot set up the wait set: {0}")]
-    WaitSet(String),
     /// A subscription (the contract's [`Receiver`]) could not be opened.
     #[error(transparent)]
     Receiver(#[from] PortOpenError),
@@ -80,9 +81,24 @@ pub enum RunError {
     /// Receiving from a service failed.
     #[error("iceoryx2 failed while recording: {0}")]
     Receive(#[from] PortIoError),
-    /// Waiting failed.
-    #[error("iceoryx2 failed while recording: {0}")]
-    Ipc(String),
+    /// The wait set could not be created.
+    #[error("iceoryx2 failed while recording: creating the wait set")]
+    WaitSetCreate(#[source] WaitSetCreateError),
+    /// A listener could not be attached to the wait set.
+    #[error("iceoryx2 failed while recording: attaching a listener to the wait set")]
+    Attach(#[source] WaitSetAttachmentError),
+    /// Waiting on the wait set failed.
+    #[error("iceoryx2 failed while recording: waiting")]
+    Wait(#[source] WaitSetRunError),
+    /// Consuming a listener's notifications failed.
+    #[error("iceoryx2 failed while recording: the listener of '{service}'")]
+    Listener {
+        /// The service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ListenerWaitError,
+    },
 }
 
 /// Why the loop ended normally.
@@ -105,9 +121,9 @@ fn open_pubsub<P: Debug + ZeroCopySend + Copy + 'static>(
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, P, ()>,
     SubscribeError,
 > {
-    ports::open_pubsub::<P>(node, name, qos).map_err(|error| SubscribeError::Service {
+    ports::open_pubsub::<P>(node, name, qos).map_err(|source| SubscribeError::Service {
         service: name.to_string(),
-        reason: error.to_string(),
+        source,
     })
 }
 
@@ -116,9 +132,9 @@ fn open_event(
     name: &str,
     qos: &Qos,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, SubscribeError> {
-    ports::open_event(node, name, qos).map_err(|error| SubscribeError::Service {
+    ports::open_event(node, name, qos).map_err(|source| SubscribeError::Service {
         service: name.to_string(),
-        reason: error.to_string(),
+        source,
     })
 }
 
@@ -169,32 +185,31 @@ impl Subscriptions {
     pub fn open(names: &ServiceNames) -> Result<Self, SubscribeError> {
         // The contract's node constructor: named after the role (visible in
         // iceoryx2's node list) and with iceoryx2's log level at Error.
-        let node = ports::create_run_node(&names.run_id, "recorder")
-            .map_err(|error| SubscribeError::Node(error.to_string()))?;
+        let node =
+            ports::create_run_node(&names.run_id, "recorder").map_err(SubscribeError::Node)?;
         // iceoryx2 installs its SIGINT/SIGTERM handler on the first check;
         // do it before subscribing, so a launcher that sees the subscriber
         // and stops the run at once cannot kill the recorder with the
         // default signal action (the file would be left unfinished).
         let signalled_at_open = node.wait(Duration::ZERO).is_err();
-        let port_error = |port, error: &dyn Debug| SubscribeError::Port {
-            port,
+        let port_error = |source: PortCreateError| SubscribeError::Port {
             service: names.events.clone(),
-            reason: format!("{error:?}"),
+            source,
         };
         let event_publisher = open_pubsub::<Event>(&node, &names.events, &EVENTS_QOS)?
             .publisher_builder()
             .create()
-            .map_err(|e| port_error("publisher", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         let event_notifier = open_event(&node, &names.events, &EVENTS_QOS)?
             .notifier_builder()
             .create()
-            .map_err(|e| port_error("notifier", &e))?;
+            .map_err(|e| port_error(e.into()))?;
         // Before the state subscriber, which the launcher waits for: a
         // lockstep plant then always sees this recorder's progress service.
         let progress = ports::Sender::open(&node, &names.recorder_progress, &RECORDER_PROGRESS_QOS)
-            .map_err(|error| SubscribeError::Service {
+            .map_err(|source| SubscribeError::Service {
                 service: names.recorder_progress.clone(),
-                reason: error.to_string(),
+                source,
             })?;
         Ok(Self {
             progress,
@@ -287,20 +302,20 @@ impl Subscriptions {
     ) -> Result<StopReason, RunError> {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
-            .map_err(|error| RunError::Ipc(format!("wait set: {error:?}")))?;
+            .map_err(RunError::WaitSetCreate)?;
         let listeners = [
-            self.state.listener(),
-            self.command.listener(),
-            self.diagnostics.listener(),
-            self.ground_truth.listener(),
-            self.events.listener(),
+            (self.state.listener(), self.state.name()),
+            (self.command.listener(), self.command.name()),
+            (self.diagnostics.listener(), self.diagnostics.name()),
+            (self.ground_truth.listener(), self.ground_truth.name()),
+            (self.events.listener(), self.events.name()),
         ];
         let mut guards = Vec::with_capacity(listeners.len());
-        for listener in listeners {
+        for (listener, _) in listeners {
             guards.push(
                 waitset
                     .attach_notification(listener)
-                    .map_err(|error| RunError::Ipc(format!("attach listener: {error:?}")))?,
+                    .map_err(RunError::Attach)?,
             );
         }
         let mut stop_at: Option<Instant> = None;
@@ -335,11 +350,14 @@ impl Subscriptions {
             }
             let result = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
-                .map_err(|error| RunError::Ipc(format!("wait: {error:?}")))?;
-            for listener in listeners {
+                .map_err(RunError::Wait)?;
+            for (listener, name) in listeners {
                 listener
                     .try_wait(|_| {})
-                    .map_err(|error| RunError::Ipc(format!("listener: {error:?}")))?;
+                    .map_err(|source| RunError::Listener {
+                        service: name.to_string(),
+                        source,
+                    })?;
             }
             // iceoryx2 reports any EINTR of its wait as `Interrupt` (e.g.
             // the SIGCONT that resumes a SIGSTOPped recorder): only a real

@@ -30,7 +30,6 @@ use crate::system::System;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use compare::Comparison;
-use controller::policy::{AdversaryKind, PolicyKind};
 use drive::DriveSettings;
 use plant::runtime::PlantPorts;
 use report::{ReplaySummary, Setup};
@@ -59,15 +58,9 @@ pub struct ReplayArgs {
     /// Start the controller, or wait for an external one.
     #[arg(long, value_enum, default_value_t = ControllerFlag::Start)]
     pub controller: ControllerFlag,
-    /// Replace the recorded policy.
-    #[arg(long, value_enum)]
-    pub policy: Option<PolicyKind>,
-    /// Replace the recorded `N_c`.
-    #[arg(long)]
-    pub nc: Option<usize>,
-    /// Replace the recorded adversary.
-    #[arg(long, value_enum)]
-    pub adversary: Option<AdversaryKind>,
+    /// `--policy`, `--nc`, `--adversary`: replace the recorded values.
+    #[command(flatten)]
+    pub policy: shared::flags::PolicyFlags,
     /// The model to replay with (default: the one the recording's metadata names).
     #[arg(long)]
     pub model: Option<String>,
@@ -189,9 +182,9 @@ where
         .clone()
         .unwrap_or_else(|| shared::contract::generated_run_id("replay"));
     let overrides = peer::Overrides {
-        policy: args.policy,
-        nc: args.nc,
-        adversary: args.adversary,
+        policy: args.policy.policy,
+        nc: args.policy.nc,
+        adversary: args.policy.adversary,
     };
     let scenario = peer::controller_scenario(&recorded, &overrides, &run_id, system.name())?;
     // The model's own checks (its parameters, x0, the disturbance bound,
