@@ -149,10 +149,7 @@ mod tests {
         );
         let s = controller_scenario(&recorded, &Overrides::default(), "new", "unicycle")
             .expect("valid");
-        assert_eq!(
-            (s.policy, s.nc, s.delta),
-            (PolicyKind::Mpc, 3, Some(0.01))
-        );
+        assert_eq!((s.policy, s.nc, s.delta), (PolicyKind::Mpc, 3, Some(0.01)));
         assert_eq!(s.run_id, "new");
         let changed = Overrides {
             policy: Some(PolicyKind::Kaux),
