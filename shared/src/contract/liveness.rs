@@ -154,23 +154,13 @@ struct Snapshot {
 }
 
 /// Lists the nodes of run `run_id` other than `own_id`, removing dead
-/// peers' stale resources on the way.
+/// nodes' stale resources on the way: this run's (reported) and any other
+/// run's (not reported; see [`remove_dead_node`]).
 fn list_run_nodes(config: &Config, run_id: &str, own_id: u128) -> Result<Snapshot, LivenessError> {
-    crate::timeline::span(
-        crate::timeline::Stage::ListingBegin,
-        crate::timeline::Stage::ListingEnd,
-        || list_run_nodes_now(config, run_id, own_id),
-    )
-}
-
-fn list_run_nodes_now(
-    config: &Config,
-    run_id: &str,
-    own_id: u128,
-) -> Result<Snapshot, LivenessError> {
     let taken = Instant::now();
     let mut alive = Vec::new();
     let mut dead_views = Vec::new();
+    let mut foreign_dead = Vec::new();
     Node::<ipc::Service>::list(config, |state| {
         let (view_id, details, is_dead) = match &state {
             NodeState::Alive(view) => (view.id().value(), view.details().clone(), false),
@@ -179,22 +169,27 @@ fn list_run_nodes_now(
                 return CallbackProgression::Continue
             }
         };
-        let Some(details) = details else {
-            return CallbackProgression::Continue;
-        };
-        let Some(role) = role_of(details.name().as_str(), run_id) else {
+        let role = details
+            .as_ref()
+            .and_then(|details| role_of(details.name().as_str(), run_id))
+            .map(str::to_string);
+        let Some(role) = role else {
+            // Another run's node, or one killed before it wrote its details.
+            if let NodeState::Dead(view) = state {
+                foreign_dead.push(view);
+            }
             return CallbackProgression::Continue;
         };
         if view_id == own_id {
             return CallbackProgression::Continue;
         }
-        let pid = details.process_id().value() as u32;
+        let pid = details.map_or(0, |details| details.process_id().value() as u32);
         if is_dead {
             if let NodeState::Dead(view) = state {
-                dead_views.push((view, role.to_string(), pid));
+                dead_views.push((view, role, pid));
             }
         } else {
-            alive.push((view_id, role.to_string(), pid));
+            alive.push((view_id, role, pid));
         }
         CallbackProgression::Continue
     })
@@ -205,10 +200,29 @@ fn list_run_nodes_now(
         .into_iter()
         .map(|(view, role, pid)| {
             let id = view.id().value();
-            (id, role, pid, view.try_remove_stale_resources().is_ok())
+            (id, role, pid, remove_dead_node(config, view))
         })
         .collect();
+    for view in foreign_dead {
+        remove_dead_node(config, view);
+    }
     Ok(Snapshot { taken, alive, dead })
+}
+
+/// Removes a dead node's stale resources; where iceoryx2 cannot (a node
+/// killed while it was being created or removed: no details file, or a
+/// service it names is gone, and iceoryx2 answers `InternalError` every
+/// time), removes the node's own files, which its monitor lock proves
+/// nobody holds. Left in place, every listing by every later run reads
+/// them again: 98 such nodes left by start-up kill trials made each
+/// listing take 45–64 ms and the realtime IPC p99 7× worse (docs/ipc.md).
+/// Whether anything was removed.
+fn remove_dead_node(config: &Config, view: iceoryx2::node::DeadNodeView<ipc::Service>) -> bool {
+    let id = view.id().value();
+    if view.try_remove_stale_resources().is_ok() {
+        return true;
+    }
+    super::stale::remove_dead_node_files(config, id)
 }
 
 /// The lister thread of [`Liveness::in_background`]: its snapshots, and a
@@ -423,6 +437,7 @@ fn changes_push_left(changes: &mut Vec<PeerChange>, known: &Known) {
 mod tests {
     use super::*;
     use crate::contract::ports::create_run_node;
+    use std::os::unix::fs::PermissionsExt;
 
     #[test]
     fn roles_belong_to_one_run_only() {
@@ -469,6 +484,62 @@ mod tests {
             std::thread::sleep(Duration::from_millis(5));
         }
         Vec::new()
+    }
+
+    /// Writes what a start-up kill leaves under iceoryx2's node directory
+    /// (98 such nodes were found after the start-up trials): a free monitor
+    /// (so the node is dead), no details, and a service tag naming a
+    /// service that does not exist, so iceoryx2's own clean-up of it fails
+    /// every time (`InternalError`). Returns the node's directory.
+    fn write_a_node_killed_in_creation(id: u128) -> std::path::PathBuf {
+        let global = &Config::global_config().global;
+        let node_dir = std::path::PathBuf::from(global.node_dir().to_string());
+        let own_dir = node_dir.join(id.to_string());
+        std::fs::create_dir_all(&own_dir).expect("node dir");
+        std::fs::write(
+            own_dir.join(format!(
+                "{}2c7cbcc7f47adbd9b721585eaa025bb3a41c848b.service_tag",
+                global.prefix
+            )),
+            b"",
+        )
+        .expect("tag");
+        let monitor = |suffix: &str| node_dir.join(format!("{}{id}.{suffix}", global.prefix));
+        std::fs::write(monitor("node_monitor"), b"").expect("monitor");
+        std::fs::write(monitor("node_monitor_owner_lock"), b"").expect("owner lock");
+        // The context as iceoryx2 wrote it for the killed process.
+        let context = monitor("node_monitor_context");
+        std::fs::write(
+            &context,
+            [
+                0xa4, 0x2f, 0, 0, 0x8d, 0xaf, 0x6b, 0x26, 0x5b, 0x4e, 0, 0, 0, 0, 0, 0,
+            ],
+        )
+        .expect("context");
+        std::fs::set_permissions(&context, std::fs::Permissions::from_mode(0o400))
+            .expect("read-only");
+        own_dir
+    }
+
+    #[test]
+    fn a_dead_node_iceoryx2_cannot_clean_is_removed_by_any_runs_listing() {
+        let id = 999_000_000_000_000_000_000_000_000_000_000 + u128::from(std::process::id());
+        let own_dir = write_a_node_killed_in_creation(id);
+        let me =
+            create_run_node(&format!("lv-other-{}", std::process::id()), "launcher").expect("node");
+        let mut watcher = Liveness::new(&me, "lv-other");
+        watcher.check().expect("listing");
+        assert!(!own_dir.exists(), "{} is still there", own_dir.display());
+        let global = &Config::global_config().global;
+        let node_dir = std::path::PathBuf::from(global.node_dir().to_string());
+        let monitor = format!("{}{id}.", global.prefix);
+        let left: Vec<_> = std::fs::read_dir(&node_dir)
+            .expect("nodes")
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&monitor))
+            .map(|e| e.file_name())
+            .collect();
+        assert!(left.is_empty(), "monitor files left: {left:?}");
     }
 
     #[test]

@@ -266,6 +266,28 @@ fn find_dynamic_segment(id: u128) -> Option<(PathBuf, std::fs::Metadata)> {
     })
 }
 
+/// Removes the files of the dead node `id` under iceoryx2's node directory:
+/// its directory (details, service and port tags) and its monitor files
+/// (`iox2_<id>.node_monitor*`). For a node iceoryx2 reported dead (its
+/// monitor lock is free: its process is gone) whose own clean-up failed.
+/// Whether anything was removed.
+pub fn remove_dead_node_files(config: &Config, id: u128) -> bool {
+    let global = &config.global;
+    let dir = PathBuf::from(global.node_dir().to_string());
+    let name = id.to_string();
+    let mut removed = std::fs::remove_dir_all(dir.join(&name)).is_ok();
+    let monitor_prefix = format!("{}{name}.", global.prefix);
+    if let Ok(entries) = std::fs::read_dir(&dir) {
+        for entry in entries.flatten() {
+            let file = entry.file_name();
+            if file.to_string_lossy().starts_with(&monitor_prefix) {
+                removed |= std::fs::remove_file(entry.path()).is_ok();
+            }
+        }
+    }
+    removed
+}
+
 /// Where POSIX shared memory lives on Linux (iceoryx2's dynamic storages).
 const SHARED_MEMORY_DIR: &str = "/dev/shm";
 
