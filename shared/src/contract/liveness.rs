@@ -524,9 +524,11 @@ mod tests {
     #[test]
     fn a_dead_node_iceoryx2_cannot_clean_is_removed_by_any_runs_listing() {
         let id = 999_000_000_000_000_000_000_000_000_000_000 + u128::from(std::process::id());
-        let own_dir = write_a_node_killed_in_creation(id);
+        // The node first: creating one runs iceoryx2's own dead-node
+        // clean-up, and the listing alone must remove this one.
         let me =
             create_run_node(&format!("lv-other-{}", std::process::id()), "launcher").expect("node");
+        let own_dir = write_a_node_killed_in_creation(id);
         let mut watcher = Liveness::new(&me, "lv-other");
         watcher.check().expect("listing");
         assert!(!own_dir.exists(), "{} is still there", own_dir.display());
