@@ -157,6 +157,18 @@ struct Snapshot {
 /// nodes' stale resources on the way: this run's (reported) and any other
 /// run's (not reported; see [`remove_dead_node`]).
 fn list_run_nodes(config: &Config, run_id: &str, own_id: u128) -> Result<Snapshot, LivenessError> {
+    crate::timeline::span(
+        crate::timeline::Stage::ListingBegin,
+        crate::timeline::Stage::ListingEnd,
+        || list_run_nodes_now(config, run_id, own_id),
+    )
+}
+
+fn list_run_nodes_now(
+    config: &Config,
+    run_id: &str,
+    own_id: u128,
+) -> Result<Snapshot, LivenessError> {
     let taken = Instant::now();
     let mut alive = Vec::new();
     let mut dead_views = Vec::new();
