@@ -172,7 +172,8 @@ impl ContractIo for IpcIo<'_> {
     }
 
     fn sleep(&mut self, duration: Duration) -> bool {
-        self.node.wait(duration).is_ok()
+        // Not `node.wait`: it ends on any EINTR, SIGCONT's included.
+        shared::contract::ports::sleep(self.node, duration)
     }
 
     fn terminated(&mut self) -> bool {

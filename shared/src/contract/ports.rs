@@ -329,15 +329,27 @@ pub fn termination_requested(node: &IpcNode) -> bool {
     termination_signal(node).is_some()
 }
 
-/// Sleeps `duration` (returning early if a signal arrives); `false` if a
-/// termination signal arrived.
+/// Sleeps `duration`; `false` (at once) if a termination signal arrived.
+///
+/// Any other signal only interrupts the sleep, which then goes on to its
+/// end. This matters for SIGCONT: iceoryx2 installs a handler for it, so a
+/// process that is stopped and continued (a debugger, `kill -STOP`, a
+/// job-control shell) wakes from `clock_nanosleep` with EINTR, which
+/// iceoryx2's `Node::wait` reports as an interrupt. A plant that took that
+/// for SIGINT ended its run (found by `tests/stop_continue.rs`).
 pub fn sleep(node: &IpcNode, duration: Duration) -> bool {
-    if termination_signal(node).is_some() {
-        return false;
+    let until = std::time::Instant::now() + duration;
+    loop {
+        if termination_signal(node).is_some() {
+            return false;
+        }
+        let left = until.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return true;
+        }
+        // Ok, or EINTR: which signal it was is checked above.
+        let _ = iceoryx2_bb_posix::clock::nanosleep(left);
     }
-    // An EINTR only shortens the sleep; which signal it was is checked next.
-    let _ = iceoryx2_bb_posix::clock::nanosleep(duration);
-    termination_signal(node).is_none()
 }
 
 /// The plant's state service as opened by [`open_pubsub`], e.g. held open
@@ -735,5 +747,51 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     /// The service name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Instant;
+
+    /// Sends SIGCONT to the calling thread's sibling `tid` after `after`.
+    fn continue_thread_after(tid: libc::pid_t, after: Duration) -> std::thread::JoinHandle<()> {
+        std::thread::spawn(move || {
+            std::thread::sleep(after);
+            // SAFETY: tgkill with this process's id, a live thread's id and
+            // a valid signal number has no memory effects.
+            let sent =
+                unsafe { libc::syscall(libc::SYS_tgkill, libc::getpid(), tid, libc::SIGCONT) };
+            assert_eq!(sent, 0, "tgkill: {}", std::io::Error::last_os_error());
+        })
+    }
+
+    #[test]
+    fn a_sigcont_neither_shortens_a_sleep_nor_reads_as_a_termination() {
+        let node = create_node("sleep-sigcont-test").unwrap();
+        // SAFETY: gettid has no preconditions.
+        let tid = unsafe { libc::gettid() };
+        // iceoryx2's handler for SIGCONT is installed with the node's first
+        // signal check: without it the signal would interrupt nothing.
+        assert!(termination_signal(&node).is_none());
+        let sender = continue_thread_after(tid, Duration::from_millis(50));
+        let started = Instant::now();
+        assert!(sleep(&node, Duration::from_millis(300)), "not a termination");
+        let slept = started.elapsed();
+        sender.join().unwrap();
+        assert!(slept >= Duration::from_millis(300), "slept only {slept:?}");
+
+        // What the fix is about: iceoryx2's own wait ends on the same signal.
+        let sender = continue_thread_after(tid, Duration::from_millis(50));
+        let started = Instant::now();
+        let waited = node.wait(Duration::from_millis(300));
+        sender.join().unwrap();
+        assert!(
+            waited.is_err() && started.elapsed() < Duration::from_millis(300),
+            "iceoryx2's Node::wait no longer ends on SIGCONT ({waited:?} after {:?}): \
+             `sleep` may not need its loop any more",
+            started.elapsed()
+        );
     }
 }
