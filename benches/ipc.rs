@@ -45,6 +45,7 @@ use shared::contract::{Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QO
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process, Stdio};
 use std::time::{Duration, Instant};
+use plant::runtime::realtime::OVERRUN_TOLERANCE;
 
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
 const DELTA_S: f64 = 0.005;
@@ -86,6 +87,10 @@ fn main() {
     println!(
         "baseline ping-pong (event-driven, paced):   RTT µs p50 {:8.1} p99 {:8.1} max {:8.1}   CPU % ping {:.1} pong {:.1}",
         baseline.p50, baseline.p99, baseline.max, baseline.cpu_a, baseline.cpu_b
+    );
+    println!(
+        "  baseline wake-ups: {} of {} more than 0.1 δ late (the plant's overrun rule), max lateness {:.0} µs",
+        baseline.overruns, baseline.samples, baseline.max_lateness_us
     );
     let rt_priority = args
         .iter()
@@ -216,8 +221,8 @@ fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers, s
     println!("| {label} | p50 µs | p99 µs | max µs | overruns |");
     println!("|---|---|---|---|---|");
     println!(
-        "| baseline ping-pong (no hogs) | {:.1} | {:.1} | {:.1} | — |",
-        baseline.p50, baseline.p99, baseline.max
+        "| baseline ping-pong (no load, default scheduling) | {:.1} | {:.1} | {:.1} | {} of {} wake-ups |",
+        baseline.p50, baseline.p99, baseline.max, baseline.overruns, baseline.samples
     );
     for (label, numbers) in [
         ("default scheduling".to_string(), plain),
@@ -324,11 +329,17 @@ fn ping_pong(samples: u64) -> Numbers {
     sleep(&node, Duration::from_millis(100));
     let cpu_before = (cpu_seconds("self"), cpu_seconds(&child.id().to_string()));
     let mut rtts = Vec::with_capacity(samples as usize);
+    let (mut overruns, mut max_lateness_s) = (0, 0.0_f64);
     let start = Instant::now();
     for k in 0..samples {
         let due = start + Duration::from_secs_f64(k as f64 * DELTA_S);
         wait_until(&node, &answers, due);
         let sent = Instant::now();
+        // The plant's overrun, measured the same way on the bare loop: how
+        // late this process woke for its instant (the machine's own floor).
+        let lateness = sent.saturating_duration_since(due).as_secs_f64();
+        max_lateness_s = max_lateness_s.max(lateness);
+        overruns += u64::from(lateness > OVERRUN_TOLERANCE * DELTA_S);
         out.send(StateSample::new(k, k as f64 * DELTA_S, &[0.0; 3], 0).unwrap())
             .unwrap();
         'answer: loop {
@@ -353,9 +364,9 @@ fn ping_pong(samples: u64) -> Numbers {
         cpu_b: 100.0 * (cpu_after.1 - cpu_before.1) / wall,
         rtt_p50: p50,
         rtt_p99: p99,
-        overruns: 0,
+        overruns,
         samples,
-        max_lateness_us: 0.0,
+        max_lateness_us: max_lateness_s * 1e6,
     }
 }
 
