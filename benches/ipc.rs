@@ -216,6 +216,8 @@ fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers, s
     let plain = realtime_with(dir, samples, BIN, false, &[]);
     let rt_args = ["--realtime-priority", priority, "--lock-memory"];
     let scheduled = realtime_with(dir, samples, BIN, false, &rt_args);
+    // The machine's floor under the same load and the same scheduling.
+    let baseline_rt = ping_pong_realtime(samples, priority);
     print_load("end of the RT comparison");
     load.stop();
     println!("| {label} | p50 µs | p99 µs | max µs | overruns |");
@@ -223,6 +225,10 @@ fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers, s
     println!(
         "| baseline ping-pong (no load, default scheduling) | {:.1} | {:.1} | {:.1} | {} of {} wake-ups |",
         baseline.p50, baseline.p99, baseline.max, baseline.overruns, baseline.samples
+    );
+    println!(
+        "| baseline ping-pong ({label}, SCHED_FIFO {priority}) | {:.1} | {:.1} | {:.1} | {} of {} wake-ups |",
+        baseline_rt.p50, baseline_rt.p99, baseline_rt.max, baseline_rt.overruns, baseline_rt.samples
     );
     for (label, numbers) in [
         ("default scheduling".to_string(), plain),
@@ -294,6 +300,9 @@ fn terminate(child: &mut Child) -> i32 {
 
 /// The pong side of the baseline: answers each sample at once.
 fn pong(run_id: &str) {
+    if let Ok(priority) = std::env::var("MMPC_BENCH_RT_PRIORITY") {
+        realtime_options(&priority).apply().unwrap();
+    }
     let names = ServiceNames::new(run_id).unwrap();
     let node = create_node("bench-pong").unwrap();
     let samples = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
@@ -311,18 +320,46 @@ fn pong(run_id: &str) {
     }
 }
 
+/// `--realtime-priority N --lock-memory`, as the RT rows run the roles.
+fn realtime_options(priority: &str) -> shared::realtime::RealtimeArgs {
+    shared::realtime::RealtimeArgs {
+        realtime_priority: Some(priority.parse().expect("--rt-priority N: an integer")),
+        lock_memory: true,
+        cpu: None,
+    }
+}
+
+/// The bare loop under `SCHED_FIFO` `priority` (ping and pong): on a thread
+/// of its own, since the policy is per thread and children inherit it from
+/// the thread that spawns them (the bench's main thread stays as it is).
+fn ping_pong_realtime(samples: u64, priority: &str) -> Numbers {
+    let priority = priority.to_string();
+    std::thread::spawn(move || {
+        realtime_options(&priority).apply().unwrap();
+        ping_pong_with(samples, Some(&priority))
+    })
+    .join()
+    .unwrap()
+}
+
 fn ping_pong(samples: u64) -> Numbers {
-    let run_id = format!("bench-pp-{}", std::process::id());
+    ping_pong_with(samples, None)
+}
+
+fn ping_pong_with(samples: u64, rt_priority: Option<&str>) -> Numbers {
+    let run_id = format!("bench-pp-{}-{}", std::process::id(), rt_priority.is_some());
     let names = ServiceNames::new(&run_id).unwrap();
     let node = create_node("bench-ping").unwrap();
     let answers = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
     let out = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let mut child = Process::new(std::env::current_exe().unwrap())
-        .env("MMPC_BENCH_ROLE", "pong")
+    let mut pong = Process::new(std::env::current_exe().unwrap());
+    pong.env("MMPC_BENCH_ROLE", "pong")
         .env("MMPC_BENCH_RUN", &run_id)
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
+        .stdout(Stdio::null());
+    if let Some(priority) = rt_priority {
+        pong.env("MMPC_BENCH_RT_PRIORITY", priority);
+    }
+    let mut child = pong.spawn().unwrap();
     while answers.publisher_count() == 0 {
         sleep(&node, Duration::from_millis(10));
     }
