@@ -9,9 +9,11 @@
 # iceoryx2 shared-memory pages a process has touched so far, which grows
 # until every page of its segments has been touched, then stops) from
 # /proc/PID/status; at the end it prints, per process, the RSS after the
-# warm-up and at the end and the least-squares slopes after the warm-up (kB
-# per minute, and bytes per sample). The goal is 0 growth. Prints a
-# Markdown table and the load.
+# warm-up and at the end, the least-squares slopes after the warm-up (kB
+# per minute, and bytes per sample) and the largest rise of RssAnon between
+# two readings after the warm-up: a slope made by one such step (a buffer
+# reaching its high-water mark) is not a leak, which a longer run tells
+# apart. The goal is 0 growth. Prints a Markdown table and the load.
 #
 #   bash benches/soak.sh [SECONDS] [DELTA] [WARMUP_S]   # default 60 s, δ = 0.005 s, 15 s
 #   BIN=/other/target/release/minmax-mpc bash benches/soak.sh   # another build, same run
@@ -70,19 +72,21 @@ wait "$plant" || true
 samples_per_s=$(awk -v d="$DELTA" 'BEGIN { printf "%.1f", 1 / d }')
 echo "binary: $BIN; realtime, δ = $DELTA s ($samples_per_s samples/s), $SECONDS_RUN s, warm-up $WARMUP s"
 echo
-echo "| process | VmRSS after warm-up → end, kB | VmRSS slope, kB/min (B/sample) | RssAnon after warm-up → end, kB | RssAnon slope, kB/min (B/sample) |"
-echo "|---|---|---|---|---|"
+echo "| process | VmRSS after warm-up → end, kB | VmRSS slope, kB/min (B/sample) | RssAnon after warm-up → end, kB | RssAnon slope, kB/min (B/sample) | largest RssAnon step, kB (at s) |"
+echo "|---|---|---|---|---|---|"
 for role in launcher recorder controller plant; do
   awk -F'\t' -v r="$role" -v w="$WARMUP" -v sps="$samples_per_s" '
     $1 == r && $2 >= w { n++; sx += $2; sxx += $2 * $2
                          sy += $3; sxy += $2 * $3; sa += $4; sxa += $2 * $4
-                         if (n == 1) { first = $3; firsta = $4 }; last = $3; lasta = $4 }
+                         if (n == 1) { first = $3; firsta = $4 }
+                         else if ($4 - lasta > step) { step = $4 - lasta; step_t = $2 }
+                         last = $3; lasta = $4 }
     END {
-      if (n < 3) { printf "| %s | too few samples (%d) | | | |\n", r, n; exit }
+      if (n < 3) { printf "| %s | too few samples (%d) | | | | |\n", r, n; exit }
       d = n * sxx - sx * sx
       slope = (n * sxy - sx * sy) / d; slopea = (n * sxa - sx * sa) / d   # kB per s
-      printf "| %s | %d → %d | %.1f (%.2f) | %d → %d | %.1f (%.2f) |\n", r, first, last, slope * 60,
-        slope * 1024 / sps, firsta, lasta, slopea * 60, slopea * 1024 / sps
+      printf "| %s | %d → %d | %.1f (%.2f) | %d → %d | %.1f (%.2f) | %d (%s) |\n", r, first, last, slope * 60,
+        slope * 1024 / sps, firsta, lasta, slopea * 60, slopea * 1024 / sps, step, (step > 0 ? step_t : "-")
     }' "$WORK/rss.tsv"
 done
 echo
