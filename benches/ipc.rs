@@ -223,7 +223,7 @@ fn rt_comparison(dir: &Path, samples: u64, priority: &str, baseline: &Numbers, s
     println!("| {label} | p50 µs | p99 µs | max µs | overruns |");
     println!("|---|---|---|---|---|");
     println!(
-        "| baseline ping-pong (no load, default scheduling) | {:.1} | {:.1} | {:.1} | {} of {} wake-ups |",
+        "| baseline ping-pong (before the load generator, default scheduling) | {:.1} | {:.1} | {:.1} | {} of {} wake-ups |",
         baseline.p50, baseline.p99, baseline.max, baseline.overruns, baseline.samples
     );
     println!(
