@@ -15,7 +15,8 @@
 //! * `--rt-priority N`: instead of parts 2 and 3, run the realtime part
 //!   under two busy-loop CPU hogs (one per core), without and then with
 //!   `--realtime-priority N --lock-memory` on plant and controller, and
-//!   print the table of overruns and p99 (if the OS refuses SCHED_FIFO,
+//!   print the table of overruns and p99, with the bare loop of part 1
+//!   under SCHED_FIFO N and the same load beside them (if the OS refuses SCHED_FIFO,
 //!   the plant exits with the OS error and the bench says so); with
 //!   `--stress-ng` the load is `stress-ng --cpu 2` instead of the hog
 //!   threads (skipped, with the reason printed, if `stress-ng` is not
@@ -30,7 +31,9 @@
 //! 1. **Baseline**: a minimal iceoryx2 ping-pong between this process and a
 //!    copy of itself — a 96-byte sample out, a 72-byte answer back, both
 //!    sides sleeping on event services exactly as plant and controller do,
-//!    paced at the same δ with absolute deadlines.
+//!    paced at the same δ with absolute deadlines; it also counts its own
+//!    wake-ups more than 0.1 δ late (the plant's overrun rule): the
+//!    machine's floor for the overruns of part 2.
 //! 2. **Realtime**: `plant` and `controller` processes (k_aux, δ = 5 ms,
 //!    `--ignore-target` so the run lasts N samples): the plant's
 //!    state→command round trip minus the controller's compute time (the IPC
