@@ -54,7 +54,10 @@ pub use result::{BranchNode, SolveCounts, SolveResult, SolveStatus};
 pub use settings::{SettingsError, SolverSettings};
 
 use context::Context;
-pub use model::{generic_aux_interval, AuxMemo, Interval, SolverModel, WithoutFastPath};
+pub use model::{
+    generic_aux_interval, AuxMemo, Interval, LevelMemo, SolverModel, WithoutFastPath,
+    LEVEL_MEMO_SLOTS,
+};
 use shared::model::{Lambda, State};
 use std::time::Instant;
 use thiserror::Error;

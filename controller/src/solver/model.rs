@@ -37,6 +37,26 @@ pub struct AuxMemo {
     pub trig_key: u64,
     /// A second cache (the unicycle: `sin θ`, `cos θ`).
     pub trig: [f64; 2],
+    /// A third cache: a few entries of per-disturbance constants, each
+    /// keyed by the bits it was computed from (the unicycle: the terms of
+    /// one interval that depend only on `d` and `δ`).
+    pub levels: [LevelMemo; LEVEL_MEMO_SLOTS],
+    /// How many of `levels` are filled.
+    pub levels_filled: usize,
+    /// The slot that answered last (tried first).
+    pub levels_last: usize,
+}
+
+/// Slots of [`AuxMemo::levels`] (at least the tail's disturbance levels).
+pub const LEVEL_MEMO_SLOTS: usize = 8;
+
+/// One entry of [`AuxMemo::levels`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LevelMemo {
+    /// What `data` was computed from (bit patterns).
+    pub key: [u64; 2],
+    /// The cached data.
+    pub data: [f64; 12],
 }
 
 /// A [`BangBangDesign`] the solver can run, with an optional fast `k_aux`

@@ -32,12 +32,13 @@
 //! `Formulas::Literal` takes the generic path. The test below compares the
 //! kernel with the generic path on whole tail rollouts, bit for bit.
 
-use super::model::{generic_aux_interval, AuxMemo, Interval, SolverModel};
+use super::model::{
+    generic_aux_interval, AuxMemo, Interval, LevelMemo, SolverModel, LEVEL_MEMO_SLOTS,
+};
 use shared::model::{Disturbance, State};
 use shared::unicycle::geometry::{HeadingCone, CONE_EDGE_TOLERANCE_RAD};
 use shared::unicycle::{
-    straight_interval, wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM,
-    STATE_DIM,
+    wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM,
 };
 use std::f64::consts::{PI, TAU};
 
@@ -48,6 +49,178 @@ const RADIUS_BAND: f64 = 1e-12;
 const CONE_CERTIFY: f64 = 1e-10;
 /// Below this `|sin|` of the cone width the certificate is not attempted.
 const CONE_DEGENERATE: f64 = 1e-9;
+/// Relative band around `rate · δ` inside which the rotation's "no wrap
+/// within the interval" test divides, as `wrapped_square_integral` does.
+const WRAP_BAND: f64 = 1e-12;
+
+/// The terms of one interval that depend only on the disturbance and `δ`,
+/// for the signed speed (or turn rate) `2 (1 + d)` (index 0) and
+/// `−2 (1 + d)` (index 1), each computed with the expression of
+/// `straight_interval` / `wrapped_square_integral` it replaces.
+#[derive(Clone, Copy)]
+struct LevelTerms {
+    /// `gain · (u₁ ± u₂)`: the speed, or the turn rate.
+    signed: [f64; 2],
+    /// `signed · δ`.
+    signed_dt: [f64; 2],
+    /// `speed² δ³ / 3` as `straight_interval` evaluates it.
+    straight_cubic: [f64; 2],
+    /// `b² (δ³ − 0³) / 3` of `wrapped_square_integral`'s first piece.
+    rotation_cubic: [f64; 2],
+    /// `rate · δ` widened outwards and inwards by [`WRAP_BAND`].
+    wrap_far: [f64; 2],
+    /// See `wrap_far`.
+    wrap_near: [f64; 2],
+}
+
+impl LevelTerms {
+    fn compute(d: f64, dt: f64) -> Self {
+        let gain = 1.0 + d;
+        let mut terms = LevelTerms {
+            signed: [0.0; 2],
+            signed_dt: [0.0; 2],
+            straight_cubic: [0.0; 2],
+            rotation_cubic: [0.0; 2],
+            wrap_far: [0.0; 2],
+            wrap_near: [0.0; 2],
+        };
+        for (i, u) in [1.0_f64, -1.0].into_iter().enumerate() {
+            // u₁ + u₂ for u = (u, u) equals u₁ − u₂ for u = (u, −u): ±2.
+            let signed = gain * (u + u);
+            let (t0, t1) = (0.0_f64, dt);
+            terms.signed[i] = signed;
+            terms.signed_dt[i] = signed * dt;
+            terms.straight_cubic[i] = signed * signed * dt * dt * dt / 3.0;
+            terms.rotation_cubic[i] = signed * signed * (t1.powi(3) - t0.powi(3)) / 3.0;
+            terms.wrap_far[i] = terms.signed_dt[i] * (1.0 + WRAP_BAND);
+            terms.wrap_near[i] = terms.signed_dt[i] * (1.0 - WRAP_BAND);
+        }
+        terms
+    }
+
+    fn store(&self, key: [u64; 2]) -> LevelMemo {
+        let mut data = [0.0; 12];
+        for i in 0..2 {
+            data[6 * i..6 * i + 6].copy_from_slice(&[
+                self.signed[i],
+                self.signed_dt[i],
+                self.straight_cubic[i],
+                self.rotation_cubic[i],
+                self.wrap_far[i],
+                self.wrap_near[i],
+            ]);
+        }
+        LevelMemo { key, data }
+    }
+}
+
+/// One direction's constants out of a [`LevelMemo`].
+#[derive(Clone, Copy)]
+struct Terms {
+    signed: f64,
+    signed_dt: f64,
+    straight_cubic: f64,
+    rotation_cubic: f64,
+    wrap_far: f64,
+    wrap_near: f64,
+}
+
+/// The generic interval (`Formulas::Literal`), out of line.
+#[inline(never)]
+fn generic_out_of_line(
+    model: &Unicycle,
+    x: &State<STATE_DIM>,
+    d: &Disturbance<DISTURBANCE_DIM>,
+) -> Interval<STATE_DIM> {
+    generic_aux_interval(model, x, d)
+}
+
+/// `wrapped_square_integral` out of line (a wrap within the interval is rare).
+#[inline(never)]
+fn wrapped_square_integral_out_of_line(theta: f64, rate: f64, dt: f64) -> f64 {
+    wrapped_square_integral(theta, rate, dt)
+}
+
+/// The [`LevelTerms`] of `(d, δ)` for direction `index`, from the memo.
+#[inline]
+fn level_terms(memo: &mut AuxMemo, d: f64, dt: f64, index: usize) -> Terms {
+    let key = [d.to_bits(), dt.to_bits()];
+    let last = memo.levels_last;
+    let slot = if memo.levels_filled > last && memo.levels[last].key == key {
+        last
+    } else {
+        find_level(memo, d, dt, key)
+    };
+    let data = &memo.levels[slot].data;
+    let base = 6 * (index & 1);
+    Terms {
+        signed: data[base],
+        signed_dt: data[base + 1],
+        straight_cubic: data[base + 2],
+        rotation_cubic: data[base + 3],
+        wrap_far: data[base + 4],
+        wrap_near: data[base + 5],
+    }
+}
+
+/// The memo slot of `key` (filled in if missing), out of line: the level
+/// changes only at block and segment boundaries.
+#[inline(never)]
+fn find_level(memo: &mut AuxMemo, d: f64, dt: f64, key: [u64; 2]) -> usize {
+    let slot = if let Some(found) = memo.levels[..memo.levels_filled]
+        .iter()
+        .position(|entry| entry.key == key)
+    {
+        found
+    } else {
+        let slot = if memo.levels_filled < LEVEL_MEMO_SLOTS {
+            memo.levels_filled += 1;
+            memo.levels_filled - 1
+        } else {
+            (memo.levels_last + 1) % LEVEL_MEMO_SLOTS
+        };
+        memo.levels[slot] = LevelTerms::compute(d, dt).store(key);
+        slot
+    };
+    memo.levels_last = slot;
+    slot
+}
+
+/// `wrapped_square_integral(θ, rate, δ)`, bit for bit: without its
+/// divisions when `θ` surely does not wrap within the interval.
+#[inline]
+fn rotation_integral(theta: f64, dt: f64, terms: &Terms) -> f64 {
+    let rate = terms.signed;
+    // wrapped_square_integral's first boundary test, `(±π − θ) / rate ≥ δ`,
+    // decided from `±π − θ` against `rate · δ` outside a band around it.
+    let no_wrap = if rate > 0.0 {
+        let gap = PI - theta;
+        if gap >= terms.wrap_far {
+            Some(true)
+        } else if gap <= terms.wrap_near {
+            Some(false)
+        } else {
+            None
+        }
+    } else if rate < 0.0 {
+        let gap = -PI - theta;
+        if gap <= terms.wrap_far {
+            Some(true)
+        } else if gap >= terms.wrap_near {
+            Some(false)
+        } else {
+            None
+        }
+    } else {
+        None
+    };
+    if no_wrap != Some(true) {
+        return wrapped_square_integral_out_of_line(theta, rate, dt);
+    }
+    // `total + piece(θ, 0, δ)` with `total = 0`, the same operations.
+    let (a, b, t0, t1) = (theta, rate, 0.0_f64, dt);
+    0.0 + (a * a * (t1 - t0) + a * b * (t1 * t1 - t0 * t0) + terms.rotation_cubic)
+}
 
 /// [`shared::angle::wrap_to_pi`], bit for bit, without `fmod` in the usual case.
 #[inline]
@@ -120,24 +293,32 @@ fn trig(memo: &mut AuxMemo, theta: f64) -> (f64, f64) {
     (memo.trig[0], memo.trig[1])
 }
 
+/// Computes the exact cone at `(px, py)` into the memo: once per position,
+/// kept out of line so that the per-interval code stays small enough to
+/// inline into the tail loop.
+#[inline(never)]
+fn store_cone(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, key: [u64; 2]) {
+    let cone = HeadingCone::at(model.params(), px, py);
+    let half_width = 0.5 * cone.width();
+    memo.valid = true;
+    memo.key = key;
+    memo.data = [
+        cone.phi_min + half_width,
+        half_width + CONE_EDGE_TOLERANCE_RAD,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ];
+}
+
 /// The exact `σ_aux` signs at `(px, py, θ)` with the cone cached by position
 /// (`HeadingCone::sigma_aux` with the `fmod`-free wrap).
 #[inline]
 fn exact_signs(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, theta: f64) -> [bool; 2] {
     let key = [px.to_bits(), py.to_bits()];
     if !(memo.valid && memo.key == key) {
-        let cone = HeadingCone::at(model.params(), px, py);
-        let half_width = 0.5 * cone.width();
-        memo.valid = true;
-        memo.key = key;
-        memo.data = [
-            cone.phi_min + half_width,
-            half_width + CONE_EDGE_TOLERANCE_RAD,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-        ];
+        store_cone(model, memo, px, py, key);
     }
     let (bisector, reach) = (memo.data[0], memo.data[1]);
     let offset = wrap_to_pi(theta - bisector);
@@ -145,6 +326,9 @@ fn exact_signs(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, theta: f6
 }
 
 impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
+    // Inlined into the tail loop: the call, its register saves and the
+    // returned `Interval` through memory were a tenth of the profile.
+    #[inline(always)]
     fn aux_interval(
         &self,
         x: &State<STATE_DIM>,
@@ -153,7 +337,7 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
     ) -> Interval<STATE_DIM> {
         let params = self.params();
         if params.formulas != Formulas::Corrected {
-            return generic_aux_interval(self, x, d);
+            return generic_out_of_line(self, x, d);
         }
         let (px, py) = (x[0], x[1]);
         let theta = wrap_to_pi(x[2]);
@@ -170,25 +354,31 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
             } else {
                 exact_signs(self, memo, px, py, x[2])
             };
-        // bang_bang over the box [−1, 1]².
-        let u = [if s1 { 1.0 } else { -1.0 }, if s2 { 1.0 } else { -1.0 }];
-        let gain = 1.0 + d[0];
+        // bang_bang over the box [−1, 1]²: u = (±1, ±1), and the step uses
+        // only the constants of `gain · (u₁ ± u₂) = ±2 (1 + d)`.
         let dt = params.delta;
         let radius = params.radius;
+        let terms = level_terms(memo, d[0], dt, if s1 { 0 } else { 1 });
         // Unicycle::closed_form_step, expression for expression.
-        if u[0] == u[1] {
-            let speed = gain * (u[0] + u[1]);
-            let (ex, ey, cost) = straight_interval(px, py, theta, trig(memo, theta), speed, dt);
+        if s1 == s2 {
+            // straight_interval with speed · δ and speed² δ³ / 3 from the memo.
+            let (sin, cos) = trig(memo, theta);
+            let speed = terms.signed;
+            let (ex, ey) = (px + terms.signed_dt * cos, py + terms.signed_dt * sin);
+            let along = px * cos + py * sin;
+            let cost = (px * px + py * py) * dt
+                + along * speed * dt * dt
+                + terms.straight_cubic
+                + theta * theta * dt;
             if radius_at_most(px, py, radius) && radius_at_most(ex, ey, radius) {
                 Interval::Next(State::<STATE_DIM>::from([ex, ey, theta]), cost)
             } else {
                 Interval::LeftX
             }
         } else {
-            let rate = gain * (u[0] - u[1]);
-            let cost = (px * px + py * py) * dt + wrapped_square_integral(theta, rate, dt);
+            let cost = (px * px + py * py) * dt + rotation_integral(theta, dt, &terms);
             if radius_at_most(px, py, radius) {
-                let next = wrap_to_pi(theta + rate * dt);
+                let next = wrap_to_pi(theta + terms.signed_dt);
                 Interval::Next(State::<STATE_DIM>::from([px, py, next]), cost)
             } else {
                 Interval::LeftX
@@ -247,6 +437,36 @@ mod tests {
             let (x, y) = (r * a.cos(), r * a.sin());
             assert_eq!(radius_at_most(x, y, 1.0), x.hypot(y) <= 1.0, "{x} {y}");
         }
+    }
+
+    /// The rotation's cost next to a wrap at `±π`, where the band test
+    /// hands over to the division: equal to `wrapped_square_integral`.
+    #[test]
+    fn the_rotation_integral_equals_the_shared_one_next_to_a_wrap() {
+        let dt = UnicycleParams::default().delta;
+        let mut memo = AuxMemo::default();
+        let mut checked = 0usize;
+        for d in [-0.3, -0.1, 0.0, 0.05, 0.3] {
+            for index in 0..2 {
+                let terms = level_terms(&mut memo, d, dt, index);
+                let edge = if terms.signed > 0.0 {
+                    PI - terms.signed_dt
+                } else {
+                    -PI - terms.signed_dt
+                };
+                for i in -2000_i64..=2000 {
+                    let mut theta = edge + (i as f64) * 1e-15;
+                    if i.abs() > 1000 {
+                        theta = edge + (i as f64) * 1e-9 * unit_interval(6, i as u64 + 5000);
+                    }
+                    let fast = rotation_integral(theta, dt, &terms);
+                    let shared = wrapped_square_integral(theta, terms.signed, dt);
+                    assert_eq!(fast.to_bits(), shared.to_bits(), "d {d} θ {theta}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000);
     }
 
     /// Whole tail rollouts under piecewise-constant `d`, fast against
