@@ -24,10 +24,21 @@
 //!   `ε1`-disk, a degenerate cone) takes the exact cone, cached by position:
 //!   a rotation step leaves the position unchanged, so a whole rotation
 //!   phase computes the cone once.
-//! * **The step** is [`Unicycle::closed_form_step`]'s arithmetic: the same
-//!   `straight_interval` and `wrapped_square_integral` of `shared` (Rust
-//!   does not contract or reorder floating-point operations), with
-//!   `sin_cos θ` cached: it is constant while driving straight.
+//! * **The step** is [`Unicycle::closed_form_step`]'s arithmetic: the
+//!   expressions of `straight_interval` and `wrapped_square_integral` of
+//!   `shared` (Rust does not contract or reorder floating-point operations),
+//!   with `sin_cos θ` cached (constant while driving straight) and the
+//!   sub-expressions that depend only on `d` and `δ` computed once per
+//!   level into [`AuxMemo::levels`]: the same operations on the same
+//!   operands give the same bits, and a division per interval
+//!   (`speed² δ³ / 3`) was the single hottest instruction of the profile.
+//! * **The rotation's wrap test** `(±π − θ) / rate ≥ δ` is decided without
+//!   the division outside a relative `1e-12` band around `rate · δ` (the
+//!   same argument as the radius tests); inside it, or when `θ` does wrap,
+//!   `wrapped_square_integral` itself runs.
+//! * **Inlined.** The interval is inlined into the tail loop; the parts that
+//!   run once per position or level (the exact cone, a new memo entry, the
+//!   wrap) are kept out of line so that the loop stays small.
 //!
 //! `Formulas::Literal` takes the generic path. The test below compares the
 //! kernel with the generic path on whole tail rollouts, bit for bit.
