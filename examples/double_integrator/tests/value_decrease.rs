@@ -1,0 +1,217 @@
+//! Why the double integrator's closed loops count "V rises" (Lemma 4.4
+//! violations, `V(t_{i+1}) > V(t_i) − ∫L`), measured.
+//!
+//! Lemma 4.4 holds for the exact value over every measurable `d`. The
+//! solver's value is a max over a finite scenario set; the proof's
+//! certificate, the shifted strategy `(Λ2…Λ_Nc, 0)`, only bounds
+//! `V(t_{i+1})` if the scenarios seen from `t_{i+1}` continue scenarios
+//! seen from `t_i`. A one-signal set `{d ≡ c}` under a plant that applies
+//! `d ≡ c` is such a set, so there the design alone decides: any violation
+//! would be a fault of `Θ`, `S`, `W`, `k_aux`, `δ` or `N_p` (or of the
+//! prediction's `Θ` rule). The tests assert that it has none; the ignored
+//! diagnostic prints how the count grows with richer sets.
+
+use controller::solver::{Solver, SolverSettings};
+use double_integrator::{DoubleIntegrator, DoubleIntegratorParams, DoubleIntegratorSystem};
+use minmax_mpc::system::System;
+use nalgebra::SVector;
+use shared::disturbance::DisturbanceSpec;
+use shared::model::{BangBangDesign, Lambda, Model, State};
+
+fn model(delta: f64, prediction_steps: usize) -> DoubleIntegrator {
+    DoubleIntegrator::new(DoubleIntegratorParams {
+        delta,
+        prediction_steps,
+        ..DoubleIntegratorParams::default()
+    })
+    .unwrap()
+}
+
+/// What the closed loops of one configuration showed.
+#[derive(Debug, Default)]
+struct Tally {
+    solves: u64,
+    /// `V(t_{i+1}) > V(t_i) − ∫L` beyond `1e-9·max(V, 1)`: what `sim` counts.
+    violations: u64,
+    /// `V(t_{i+1}) > V(t_i)`: the value itself went up.
+    rises: u64,
+    /// Violations where the proof's candidate (the shifted strategy) is
+    /// above `V(t_i) − ∫L` too: the scenario set, not the minimiser.
+    candidate_too: u64,
+    /// Violations at solves that kept the previous plan.
+    kept: u64,
+    /// Solves where the decrease rule's reference `B` rose.
+    reference_rose: u64,
+    /// Relative excesses `(V(t_{i+1}) − V(t_i) + ∫L) / V(t_i)`.
+    excess: Vec<f64>,
+    /// The largest absolute excess and where.
+    worst: (f64, String),
+    /// Violations at states of `S` (the rest are outside `S`).
+    in_s: u64,
+    runs: u64,
+    reached: u64,
+}
+
+/// Closed loops from `starts` under `plant` with the solver `settings`
+/// (`d` held per interval, as the simulator does), to `Θ` or 30 s.
+fn tally(
+    m: &DoubleIntegrator,
+    settings: SolverSettings,
+    starts: &[State<2>],
+    plant: DisturbanceSpec,
+) -> Tally {
+    let delta = m.sampling_interval();
+    let mut solver = Solver::new(*m, settings).unwrap();
+    let mut probe = solver.clone();
+    let mut t = Tally::default();
+    let max_steps = (30.0 / delta).ceil() as u64;
+    for x0 in starts {
+        solver.reset_warm_start();
+        t.runs += 1;
+        let mut x = *x0;
+        let mut prev: Option<(f64, f64, f64, Vec<Lambda<1, 2>>)> = None;
+        for k in 0..max_steps {
+            if m.in_target(&x) {
+                t.reached += 1;
+                break;
+            }
+            let r = solver.solve(&x, None).unwrap().clone();
+            t.solves += 1;
+            if let Some((before, spent, reference, lambdas)) = &prev {
+                let tolerance = 1e-9 * before.abs().max(1.0);
+                t.reference_rose += u64::from(r.reference > reference + tolerance);
+                t.rises += u64::from(r.value > before + tolerance);
+                let bound = before - spent;
+                if before.is_finite() && r.value > bound + tolerance {
+                    t.violations += 1;
+                    let mut shifted = lambdas[1..].to_vec();
+                    shifted.push(Lambda::zero());
+                    let candidate = probe.evaluate(&x, &shifted);
+                    t.candidate_too += u64::from(candidate > bound + tolerance);
+                    t.kept += u64::from(r.kept_plan);
+                    t.in_s += u64::from(m.in_terminal_set(&x));
+                    let excess = r.value - bound;
+                    t.excess.push(excess / before);
+                    if excess > t.worst.0 {
+                        t.worst = (
+                            excess,
+                            format!(
+                                "x = ({:.4}, {:.4}) V_prev {before:.5} ∫L {spent:.5} V {:.5} candidate {candidate:.5}",
+                                x[0], x[1], r.value
+                            ),
+                        );
+                    }
+                }
+            }
+            let d = SVector::from([plant.value(k, m.params.d_max)]);
+            let out = m.step(&x, &r.control, &d, delta);
+            assert!(out.stayed_in_state_constraint, "left X from {x0:?}");
+            prev = Some((r.value, out.running_cost, r.reference, r.lambdas.clone()));
+            x = out.state;
+        }
+    }
+    t
+}
+
+fn settings(nc: usize, branch: &[f64], tail: &[f64], blocks: usize) -> SolverSettings {
+    SolverSettings {
+        control_steps: nc,
+        branch_levels: branch.to_vec(),
+        tail_levels: tail.to_vec(),
+        tail_blocks: blocks,
+        ..SolverSettings::default()
+    }
+}
+
+fn starts(m: &DoubleIntegrator) -> Vec<State<2>> {
+    DoubleIntegratorSystem.x0_grid(m)
+}
+
+/// With the one-signal set `{d ≡ c}` and a plant applying `c`, the set is
+/// shift-closed and the proof of Lemma 4.4 applies as written: `V` must
+/// decrease by at least `∫L` at every interval of every run of the X0 grid,
+/// for `c ∈ {−d_max, 0, d_max}` and `N_c = 1, 2`. A violation here would be
+/// a design fault (RSC5a failing along the tail, `W` or `S` wrong, the
+/// prediction's `Θ` rule), not the finite scenario set.
+#[test]
+fn with_a_shift_closed_scenario_set_v_decreases_by_the_running_cost() {
+    let m = model(0.05, 60);
+    for nc in [1, 2] {
+        for level in [-1.0, 0.0, 1.0] {
+            let plant = DisturbanceSpec::Const {
+                value: level * m.params.d_max,
+            };
+            let t = tally(
+                &m,
+                settings(nc, &[level], &[level], 1),
+                &starts(&m),
+                plant,
+            );
+            println!(
+                "N_c = {nc}, set and plant d ≡ {level:+} d_max: {} solves, {} violations, worst {:.3e}",
+                t.solves, t.violations, t.worst.0
+            );
+            assert_eq!(t.reached, t.runs, "N_c = {nc}, d ≡ {level} d_max");
+            assert_eq!(
+                t.violations, 0,
+                "N_c = {nc}, d ≡ {level} d_max: {}",
+                t.worst.1
+            );
+        }
+    }
+}
+
+fn percentile(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    values[((values.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The table of docs/your-own-system.md: violations of the decrease over
+/// the X0 grid for scenario sets of growing richness, plant disturbances
+/// none / ±d_max / random:7, and a smaller δ. Run with
+/// `cargo test --release -p double_integrator --test value_decrease -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn value_decrease_diagnostic() {
+    let full = [-1.0, 0.0, 1.0];
+    let pm = [-1.0, 1.0];
+    type Case = (&'static str, f64, usize, SolverSettings);
+    let mut cases: Vec<Case> = Vec::new();
+    for nc in [1, 2] {
+        cases.push(("nominal {0}", 0.05, 60, settings(nc, &[0.0], &[0.0], 1)));
+        cases.push(("branch {-1,0,1}, tail 0", 0.05, 60, settings(nc, &full, &[0.0], 1)));
+        cases.push(("branch 0, tail ±1 const", 0.05, 60, settings(nc, &[0.0], &pm, 1)));
+        cases.push(("default", 0.05, 60, settings(nc, &full, &pm, 2)));
+        cases.push(("default, rule off", 0.05, 60, SolverSettings {
+            enforce_decrease: false,
+            ..settings(nc, &full, &pm, 2)
+        }));
+        cases.push(("strong", 0.05, 60, SolverSettings::strong_adversary(nc)));
+        cases.push(("default, δ = 0.025", 0.025, 120, settings(nc, &full, &pm, 2)));
+    }
+    let plants = [
+        DisturbanceSpec::None,
+        DisturbanceSpec::Const { value: 0.25 },
+        DisturbanceSpec::Const { value: -0.25 },
+        DisturbanceSpec::Random { seed: 7 },
+    ];
+    for (name, delta, np, s) in &cases {
+        let m = model(*delta, *np);
+        for plant in plants {
+            let nc = s.control_steps;
+            let mut t = tally(&m, s.clone(), &starts(&m), plant);
+            let (p50, max) = (
+                percentile(&mut t.excess, 0.5),
+                percentile(&mut t.excess, 1.0),
+            );
+            println!(
+                "| {nc} | {name} | {plant} | {} | {} | {} | {} | {} | {} | {:.1e} / {:.1e} | {:.2e} | {} | {}/{} | {}",
+                t.solves, t.violations, t.rises, t.candidate_too, t.kept, t.in_s,
+                p50, max, t.worst.0, t.reference_rose, t.reached, t.runs, t.worst.1
+            );
+        }
+    }
+}
