@@ -11,12 +11,12 @@
 //! prediction's `Θ` rule). The tests assert that it has none; the ignored
 //! diagnostic prints how the count grows with richer sets.
 
-use controller::solver::{Solver, SolverSettings};
+use controller::solver::{Solver, SolverModel, SolverSettings};
 use double_integrator::{DoubleIntegrator, DoubleIntegratorParams, DoubleIntegratorSystem};
 use minmax_mpc::system::System;
 use nalgebra::SVector;
 use shared::disturbance::DisturbanceSpec;
-use shared::model::{BangBangDesign, Lambda, Model, State};
+use shared::model::{BangBangDesign, Control, Disturbance, Lambda, Model, State, StepOutcome};
 
 fn model(delta: f64, prediction_steps: usize) -> DoubleIntegrator {
     DoubleIntegrator::new(DoubleIntegratorParams {
@@ -54,14 +54,15 @@ struct Tally {
 
 /// Closed loops from `starts` under `plant` with the solver `settings`
 /// (`d` held per interval, as the simulator does), to `Θ` or 30 s.
-fn tally(
-    m: &DoubleIntegrator,
+fn tally<D: SolverModel<2, 1, 1> + Clone + Send + Sync + 'static>(
+    m: &D,
     settings: SolverSettings,
     starts: &[State<2>],
     plant: DisturbanceSpec,
 ) -> Tally {
     let delta = m.sampling_interval();
-    let mut solver = Solver::new(*m, settings).unwrap();
+    let mut solver = Solver::new(m.clone(), settings).unwrap();
+    let d_max = m.disturbance_max()[0];
     let mut probe = solver.clone();
     let mut t = Tally::default();
     let max_steps = (30.0 / delta).ceil() as u64;
@@ -103,7 +104,7 @@ fn tally(
                     }
                 }
             }
-            let d = SVector::from([plant.value(k, m.params.d_max)]);
+            let d = SVector::from([plant.value(k, d_max)]);
             let out = m.step(&x, &r.control, &d, delta);
             assert!(out.stayed_in_state_constraint, "left X from {x0:?}");
             prev = Some((r.value, out.running_cost, r.reference, r.lambdas.clone()));
@@ -141,12 +142,7 @@ fn with_a_shift_closed_scenario_set_v_decreases_by_the_running_cost() {
             let plant = DisturbanceSpec::Const {
                 value: level * m.params.d_max,
             };
-            let t = tally(
-                &m,
-                settings(nc, &[level], &[level], 1),
-                &starts(&m),
-                plant,
-            );
+            let t = tally(&m, settings(nc, &[level], &[level], 1), &starts(&m), plant);
             println!(
                 "N_c = {nc}, set and plant d ≡ {level:+} d_max: {} solves, {} violations, worst {:.3e}",
                 t.solves, t.violations, t.worst.0
@@ -158,6 +154,89 @@ fn with_a_shift_closed_scenario_set_v_decreases_by_the_running_cost() {
                 t.worst.1
             );
         }
+    }
+}
+
+/// The double integrator with `W` scaled by `scale` (`S` unchanged): with
+/// `scale < 1/κ` the decrease of RSC5a, `W(x⁺) − W(x) ≤ −∫L`, fails along
+/// `k_aux` (`W = κ J` decreases by `κ ∫L` of the nominal trajectory).
+#[derive(Debug, Clone, Copy)]
+struct ScaledW {
+    inner: DoubleIntegrator,
+    scale: f64,
+}
+
+impl Model<2, 1, 1> for ScaledW {
+    fn control_max(&self) -> Control<1> {
+        self.inner.control_max()
+    }
+    fn disturbance_max(&self) -> Disturbance<1> {
+        self.inner.disturbance_max()
+    }
+    fn dynamics(&self, x: &State<2>, u: &Control<1>, d: &Disturbance<1>) -> State<2> {
+        self.inner.dynamics(x, u, d)
+    }
+    fn running_cost(&self, x: &State<2>, u: &Control<1>) -> f64 {
+        self.inner.running_cost(x, u)
+    }
+    fn satisfies_state_constraint(&self, x: &State<2>) -> bool {
+        self.inner.satisfies_state_constraint(x)
+    }
+    fn step(&self, x: &State<2>, u: &Control<1>, d: &Disturbance<1>, dt: f64) -> StepOutcome<2> {
+        self.inner.step(x, u, d, dt)
+    }
+}
+
+impl BangBangDesign<2, 1, 1> for ScaledW {
+    fn in_target(&self, x: &State<2>) -> bool {
+        self.inner.in_target(x)
+    }
+    fn in_terminal_set(&self, x: &State<2>) -> bool {
+        self.inner.in_terminal_set(x)
+    }
+    fn terminal_cost(&self, x: &State<2>) -> f64 {
+        self.scale * self.inner.terminal_cost(x)
+    }
+    fn sigma_aux(&self, x: &State<2>) -> Control<1> {
+        self.inner.sigma_aux(x)
+    }
+    fn sampling_interval(&self) -> f64 {
+        self.inner.sampling_interval()
+    }
+    fn prediction_steps(&self) -> usize {
+        self.inner.prediction_steps()
+    }
+}
+
+impl SolverModel<2, 1, 1> for ScaledW {}
+
+/// The property above can fail: with `W = 0.25 κ J = 0.5 J` (RSC5a broken)
+/// and a short horizon (`N_p = 10`, so the terminal cost matters), the same
+/// shift-closed sets show violations — the check sees a design fault when
+/// there is one.
+#[test]
+fn a_terminal_cost_that_breaks_rsc5a_breaks_the_decrease() {
+    let inner = model(0.05, 10);
+    for (scale, expect) in [(1.0, false), (0.25, true)] {
+        let m = ScaledW { inner, scale };
+        let mut found = 0;
+        for level in [-1.0, 0.0, 1.0] {
+            let plant = DisturbanceSpec::Const {
+                value: level * inner.params.d_max,
+            };
+            let t = tally(
+                &m,
+                settings(1, &[level], &[level], 1),
+                &starts(&inner),
+                plant,
+            );
+            println!(
+                "W × {scale}, N_p = 10, set and plant d ≡ {level:+} d_max: {} solves, {} violations, worst {:.3e} {}",
+                t.solves, t.violations, t.worst.0, t.worst.1
+            );
+            found += t.violations;
+        }
+        assert_eq!(found > 0, expect, "W × {scale}: {found} violations");
     }
 }
 
@@ -182,15 +261,35 @@ fn value_decrease_diagnostic() {
     let mut cases: Vec<Case> = Vec::new();
     for nc in [1, 2] {
         cases.push(("nominal {0}", 0.05, 60, settings(nc, &[0.0], &[0.0], 1)));
-        cases.push(("branch {-1,0,1}, tail 0", 0.05, 60, settings(nc, &full, &[0.0], 1)));
-        cases.push(("branch 0, tail ±1 const", 0.05, 60, settings(nc, &[0.0], &pm, 1)));
+        cases.push((
+            "branch {-1,0,1}, tail 0",
+            0.05,
+            60,
+            settings(nc, &full, &[0.0], 1),
+        ));
+        cases.push((
+            "branch 0, tail ±1 const",
+            0.05,
+            60,
+            settings(nc, &[0.0], &pm, 1),
+        ));
         cases.push(("default", 0.05, 60, settings(nc, &full, &pm, 2)));
-        cases.push(("default, rule off", 0.05, 60, SolverSettings {
-            enforce_decrease: false,
-            ..settings(nc, &full, &pm, 2)
-        }));
+        cases.push((
+            "default, rule off",
+            0.05,
+            60,
+            SolverSettings {
+                enforce_decrease: false,
+                ..settings(nc, &full, &pm, 2)
+            },
+        ));
         cases.push(("strong", 0.05, 60, SolverSettings::strong_adversary(nc)));
-        cases.push(("default, δ = 0.025", 0.025, 120, settings(nc, &full, &pm, 2)));
+        cases.push((
+            "default, δ = 0.025",
+            0.025,
+            120,
+            settings(nc, &full, &pm, 2),
+        ));
     }
     let plants = [
         DisturbanceSpec::None,
