@@ -249,6 +249,19 @@ where
     }))
 }
 
+/// What `value_increases` counts, in words: the intervals where `V` did
+/// not fall by the interval's `∫ L` (Lemma 4.4's decrease), out of the
+/// intervals between two solves. Most of them are not rises of `V` itself,
+/// and with the finite scenario set they are expected (docs/solver.md §5.1).
+fn decrease_line(report: &SimReport) -> String {
+    format!(
+        "Lemma 4.4 decrease V(t+δ) ≤ V(t) − ∫L missed at {} of {} intervals \
+         (expected with a finite scenario set: docs/solver.md §5.1)",
+        report.value_increases.unwrap_or(0),
+        report.steps.saturating_sub(1)
+    )
+}
+
 fn print_summary(report: &SimReport) {
     match report.t_reach_s {
         Some(t) => println!("reached Θ at t = {t:.3} s after {} intervals", report.steps),
@@ -277,13 +290,13 @@ fn print_summary(report: &SimReport) {
     );
     if let Some(times) = &report.solve_us {
         println!(
-            "solve time µs: mean {:.1}, p50 {:.1}, p99 {:.1}, max {:.1}; V rises {}, worse than k_aux {}",
+            "solve time µs: mean {:.1}, p50 {:.1}, p99 {:.1}, max {:.1}; worse than k_aux {}",
             times.mean,
             times.p50,
             times.p99,
             times.max,
-            report.value_increases.unwrap_or(0),
             report.worse_than_kaux.unwrap_or(0)
         );
+        println!("{}", decrease_line(report));
     }
 }

@@ -230,7 +230,8 @@ fn cell(value: Option<f64>, digits: usize) -> String {
 }
 
 /// Per policy and disturbance: reached, mean time to Θ, mean and worst
-/// cost, mean solve p50, solves worse than `k_aux`, Lemma 4.4 rises, and
+/// cost, mean solve p50, solves worse than `k_aux`, intervals that missed
+/// Lemma 4.4's decrease (`V(t+δ) > V(t) − ∫L`, docs/solver.md §5.1), and
 /// the cost relative to `k_aux` from the same start (p50, worst).
 pub fn aggregate_markdown(
     policies: &[String],
@@ -248,7 +249,7 @@ pub fn aggregate_markdown(
         "cost / k_aux worst",
         "mean solve p50 [µs]",
         "V(Λ*) > V(0)",
-        "V rises",
+        "Lemma 4.4 decrease missed",
     ];
     let mut rows = Vec::new();
     for policy in policies {

@@ -41,6 +41,10 @@
 //! curve) under five constant levels of `d`: worst RSC5a margin `+1.7e-4`
 //! next to `Θ`. As for the unicycle, `d` is held constant per interval in
 //! these checks (the solver's and the simulator's disturbances are too).
+//! Along closed loops, with a shift-closed one-signal scenario set `V`
+//! falls by `∫L` at every interval (`tests/value_decrease.rs`); what `sim`
+//! counts as misses of Lemma 4.4's decrease comes from the finite scenario
+//! set (docs/your-own-system.md, *Lemma 4.4 along the closed loop*).
 //!
 //! # Deviations from the paper's assumptions
 //!

@@ -314,3 +314,36 @@ fn value_decrease_diagnostic() {
         }
     }
 }
+
+/// `sim`'s summary says what its count is — intervals where `V` missed the
+/// decrease by `∫L`, out of how many — with the number `--json` reports as
+/// `value_increases` (before, it said "V rises", although the value itself
+/// rose at few of them: 9 of 585 in the table's default `N_c = 2` row).
+#[test]
+fn the_sim_summary_names_the_decrease_it_counts_and_out_of_how_many() {
+    const BIN: &str = env!("CARGO_BIN_EXE_double_integrator");
+    let args = ["sim", "--policy", "mpc", "--nc", "2", "--x0=-1.5,0"];
+    let run = |json: bool| {
+        let mut command = std::process::Command::new(BIN);
+        command.args(args);
+        if json {
+            command.arg("--json");
+        }
+        let output = command.output().expect("run sim");
+        assert_eq!(output.status.code(), Some(0), "{output:?}");
+        String::from_utf8(output.stdout).expect("UTF-8")
+    };
+    let report: serde_json::Value = serde_json::from_str(&run(true)).expect("JSON");
+    let (missed, steps) = (
+        report["value_increases"].as_u64().expect("value_increases"),
+        report["steps"].as_u64().expect("steps"),
+    );
+    assert!(missed > 0, "{report}");
+    let text = run(false);
+    let expected = format!(
+        "Lemma 4.4 decrease V(t+δ) ≤ V(t) − ∫L missed at {missed} of {} intervals",
+        steps - 1
+    );
+    assert!(text.contains(&expected), "{text}");
+    assert!(!text.contains("V rises"), "{text}");
+}
