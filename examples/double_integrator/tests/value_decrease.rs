@@ -1,5 +1,5 @@
-//! Why the double integrator's closed loops count "V rises" (Lemma 4.4
-//! violations, `V(t_{i+1}) > V(t_i) − ∫L`), measured.
+//! Why the double integrator's closed loops miss Lemma 4.4's decrease
+//! (`sim`'s count: `V(t_{i+1}) > V(t_i) − ∫L`), measured.
 //!
 //! Lemma 4.4 holds for the exact value over every measurable `d`. The
 //! solver's value is a max over a finite scenario set; the proof's
