@@ -40,12 +40,17 @@
 //!
 //! The report ends with the overhead ratio to the baseline.
 
+/// The busy-loop CPU hogs, one implementation for the bench and the tests.
+#[path = "../tests/ipc_support/load.rs"]
+mod load;
+
+use load::CpuHogs;
+use plant::runtime::realtime::OVERRUN_TOLERANCE;
 use shared::contract::ports::{create_node, sleep, IpcNode, Receiver, Sender};
 use shared::contract::{Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QOS};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process, Stdio};
 use std::time::{Duration, Instant};
-use plant::runtime::realtime::OVERRUN_TOLERANCE;
 
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
 const DELTA_S: f64 = 0.005;
@@ -133,34 +138,16 @@ fn main() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The CPU load of the RT comparison: the bench's own busy-loop threads,
-/// one per core, or `stress-ng --cpu 2`.
+/// The CPU load of the RT comparison: the busy-loop threads the tests run
+/// under too, one per core, or `stress-ng --cpu 2`.
 enum Load {
-    Hogs(
-        std::sync::Arc<std::sync::atomic::AtomicBool>,
-        Vec<std::thread::JoinHandle<()>>,
-    ),
+    Hogs(CpuHogs),
     StressNg(Child),
 }
 
 impl Load {
     fn hogs() -> Self {
-        use std::sync::atomic::{AtomicBool, Ordering};
-        let stop = std::sync::Arc::new(AtomicBool::new(false));
-        let hogs = (0..2)
-            .map(|_| {
-                let stop = std::sync::Arc::clone(&stop);
-                std::thread::spawn(move || {
-                    let mut x = 0u64;
-                    while !stop.load(Ordering::Relaxed) {
-                        x = std::hint::black_box(
-                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
-                        );
-                    }
-                })
-            })
-            .collect();
-        Load::Hogs(stop, hogs)
+        Load::Hogs(CpuHogs::start(2))
     }
 
     /// `stress-ng --cpu 2`, or why it cannot run.
@@ -182,12 +169,7 @@ impl Load {
 
     fn stop(self) {
         match self {
-            Load::Hogs(stop, hogs) => {
-                stop.store(true, std::sync::atomic::Ordering::Relaxed);
-                for hog in hogs {
-                    let _ = hog.join();
-                }
-            }
+            Load::Hogs(hogs) => hogs.stop(),
             // SIGTERM to the stress-ng this bench started: its workers
             // end with it.
             Load::StressNg(mut child) => {

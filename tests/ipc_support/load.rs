@@ -1,5 +1,8 @@
 //! CPU load for the tests that must hold under it: busy-loop threads that
 //! keep the cores busy while a run goes on (the lossless lockstep tests).
+//! The IPC bench includes this file too (`#[path]`), for the load of its
+//! real-time priority comparison, so tests and bench load the machine the
+//! same way.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
