@@ -17,7 +17,7 @@
 //! geometry.
 
 use super::runs::PolicyLabel;
-use super::table::{markdown, time_cell};
+use super::table::{cell, groups, markdown, time_cell, GroupStats, AGGREGATE_LEADING};
 use super::{ExperimentsArgs, QUICK_T_MAX_S, RANDOM_SEED};
 use crate::closed_loop::run_traced_for;
 use crate::exit::bad_input;
@@ -221,14 +221,6 @@ where
     Ok(runs)
 }
 
-fn mean(values: &[f64]) -> Option<f64> {
-    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
-}
-
-fn cell(value: Option<f64>, digits: usize) -> String {
-    value.map_or_else(|| "—".to_string(), |v| format!("{v:.digits$}"))
-}
-
 /// Per policy and disturbance: reached, mean time to Θ, mean and worst
 /// cost, mean solve p50, solves worse than `k_aux`, Lemma 4.4 rises, and
 /// the cost relative to `k_aux` from the same start (p50, worst).
@@ -237,58 +229,39 @@ pub fn aggregate_markdown(
     disturbances: &[String],
     runs: &[ModelRun],
 ) -> String {
-    let header = [
-        "policy",
-        "disturbance",
-        "reached",
-        "mean t to Θ [s]",
-        "mean cost",
-        "worst cost",
+    let mut header = AGGREGATE_LEADING.to_vec();
+    header.extend([
         "cost / k_aux p50",
         "cost / k_aux worst",
         "mean solve p50 [µs]",
         "V(Λ*) > V(0)",
         "V rises",
-    ];
-    let mut rows = Vec::new();
-    for policy in policies {
-        for disturbance in disturbances {
-            let group: Vec<&ModelRun> = runs
-                .iter()
-                .filter(|r| r.policy == *policy && r.report.disturbance == *disturbance)
-                .collect();
-            if group.is_empty() {
-                continue;
-            }
-            let times: Vec<f64> = group.iter().filter_map(|r| r.report.t_reach_s).collect();
-            let costs: Vec<f64> = group.iter().map(|r| r.report.cost).collect();
-            let mut ratios: Vec<f64> = group
-                .iter()
-                .filter_map(|r| r.cost_kaux.filter(|c| *c > 0.0).map(|c| r.report.cost / c))
-                .collect();
-            ratios.sort_by(f64::total_cmp);
-            let p50s: Vec<f64> = group
-                .iter()
-                .filter_map(|r| r.report.solve_us.as_ref().map(|t| t.p50))
-                .collect();
-            let sum = |f: fn(&SimReport) -> Option<u64>| -> Option<u64> {
-                group.iter().map(|r| f(&r.report)).sum()
-            };
-            rows.push(vec![
-                policy.clone(),
-                disturbance.clone(),
-                format!("{}/{}", times.len(), group.len()),
-                cell(mean(&times), 3),
-                cell(mean(&costs), 4),
-                cell(costs.iter().copied().reduce(f64::max), 4),
-                cell(ratios.get(ratios.len() / 2).copied(), 3),
-                cell(ratios.last().copied(), 3),
-                cell(mean(&p50s), 0),
-                sum(|r| r.worse_than_kaux).map_or("—".into(), |n| n.to_string()),
-                sum(|r| r.value_increases).map_or("—".into(), |n| n.to_string()),
-            ]);
-        }
-    }
+    ]);
+    let rows: Vec<Vec<String>> = groups(policies, disturbances, runs, |run| {
+        (&run.policy, run.report.disturbance.as_str())
+    })
+    .into_iter()
+    .map(|(policy, disturbance, group)| {
+        let stats = GroupStats::of(group.iter().map(|run| &run.report));
+        let mut ratios: Vec<f64> = group
+            .iter()
+            .filter_map(|r| r.cost_kaux.filter(|c| *c > 0.0).map(|c| r.report.cost / c))
+            .collect();
+        ratios.sort_by(f64::total_cmp);
+        let sum = |f: fn(&SimReport) -> Option<u64>| -> Option<u64> {
+            group.iter().map(|r| f(&r.report)).sum()
+        };
+        let mut row = stats.leading_cells(policy.clone(), disturbance.clone(), 4);
+        row.extend([
+            cell(ratios.get(ratios.len() / 2).copied(), 3),
+            cell(ratios.last().copied(), 3),
+            cell(stats.mean_solve_p50_us, 0),
+            sum(|r| r.worse_than_kaux).map_or("—".into(), |n| n.to_string()),
+            sum(|r| r.value_increases).map_or("—".into(), |n| n.to_string()),
+        ]);
+        row
+    })
+    .collect();
     markdown(&header, &rows)
 }
 
@@ -389,4 +362,72 @@ fn write_files<D, const N: usize>(
         summary.files.push(PathBuf::from(name));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::SolveTimes;
+    use controller::policy::PolicyKind;
+
+    fn run(policy: &str, t_reach_s: Option<f64>, cost: f64, p50: Option<f64>) -> ModelRun {
+        let mpc = p50.is_some();
+        ModelRun {
+            policy: policy.to_string(),
+            x0: vec![0.0, 0.0],
+            report: SimReport {
+                reached: t_reach_s.is_some(),
+                t_reach_s,
+                cost,
+                max_radius: 1.0,
+                steps: 10,
+                x_final: vec![0.0, 0.0],
+                left_x: false,
+                policy: if mpc {
+                    PolicyKind::Mpc
+                } else {
+                    PolicyKind::Kaux
+                },
+                nc: mpc.then_some(1),
+                formulas: None,
+                delta_s: 0.1,
+                disturbance: "none".to_string(),
+                solve_us: p50.map(|p50| SolveTimes {
+                    mean: p50,
+                    p50,
+                    p99: p50,
+                    max: p50,
+                }),
+                value_increases: mpc.then_some(if t_reach_s.is_some() { 1 } else { 2 }),
+                worse_than_kaux: mpc.then_some(0),
+                v0: None,
+                v0_kaux: None,
+            },
+            cost_kaux: mpc.then_some(if t_reach_s.is_some() { 4.0 } else { 3.0 }),
+        }
+    }
+
+    #[test]
+    fn the_aggregate_table_has_a_row_per_policy_and_disturbance_with_runs() {
+        let runs = [
+            run("MPC Nc=1", Some(1.0), 2.0, Some(10.0)),
+            run("MPC Nc=1", None, 3.0, Some(20.0)),
+            run("k_aux", Some(2.0), 5.0, None),
+        ];
+        let policies = ["k_aux".to_string(), "MPC Nc=1".to_string()];
+        let disturbances = ["none".to_string(), "const:0.2".to_string()];
+        let table = aggregate_markdown(&policies, &disturbances, &runs);
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "| policy | disturbance | reached | mean t to Θ [s] | mean cost | worst cost \
+                 | cost / k_aux p50 | cost / k_aux worst | mean solve p50 [µs] | V(Λ*) > V(0) \
+                 | V rises |",
+                "|---|---|---|---|---|---|---|---|---|---|---|",
+                "| k_aux | none | 1/1 | 2.000 | 5.0000 | 5.0000 | — | — | — | — | — |",
+                "| MPC Nc=1 | none | 1/2 | 1.000 | 2.5000 | 3.0000 | 1.000 | 1.000 | 15 | 0 | 3 |",
+            ]
+        );
+    }
 }

@@ -27,6 +27,16 @@ pub const POLICY_HEADER: [&str; 12] = [
 /// `—` for a missing value.
 const NONE: &str = "—";
 
+/// `value` with `digits` decimals, or `—`.
+pub fn cell(value: Option<f64>, digits: usize) -> String {
+    value.map_or_else(|| NONE.to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// The mean of `values` (`None` for none).
+pub fn mean(values: &[f64]) -> Option<f64> {
+    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+}
+
 /// Time to Θ, or `not reached` / `left X`.
 pub fn time_cell(report: &SimReport) -> String {
     match report.t_reach_s {
@@ -43,9 +53,6 @@ pub fn cost_cell(report: &SimReport) -> String {
 
 /// One row of the per-policy table for a run's report.
 pub fn policy_row(state: &str, report: &SimReport) -> Vec<String> {
-    let opt = |value: Option<f64>, digits: usize| {
-        value.map_or(NONE.to_string(), |v| format!("{v:.digits$}"))
-    };
     let is_mpc = report.nc.is_some();
     vec![
         state.to_string(),
@@ -59,10 +66,10 @@ pub fn policy_row(state: &str, report: &SimReport) -> Vec<String> {
         } else {
             NONE.to_string()
         },
-        opt(report.solve_us.as_ref().map(|t| t.p50), 0),
-        opt(report.solve_us.as_ref().map(|t| t.p99), 0),
-        opt(report.v0, 4),
-        opt(report.v0_kaux, 4),
+        cell(report.solve_us.as_ref().map(|t| t.p50), 0),
+        cell(report.solve_us.as_ref().map(|t| t.p99), 0),
+        cell(report.v0, 4),
+        cell(report.v0_kaux, 4),
         match (report.value_increases, report.worse_than_kaux) {
             (Some(rises), Some(worse)) => format!("{rises} / {worse}"),
             _ => NONE.to_string(),
@@ -134,56 +141,112 @@ pub fn comparison_table(policies: &[PolicyLabel], disturbance: &str, runs: &[Run
     markdown(&header, &rows)
 }
 
-/// Aggregates per policy and disturbance: runs reached, mean time to Θ over
-/// the reached runs, mean cost, mean solve p50.
-pub fn aggregate_table(policies: &[PolicyLabel], disturbances: &[String], runs: &[Run]) -> String {
-    let header = [
-        "policy",
-        "disturbance",
-        "reached",
-        "mean t to Θ [s]",
-        "mean cost",
-        "worst cost",
-        "mean solve p50 [µs]",
-    ];
-    let mut rows = Vec::new();
+/// The columns every aggregate table starts with (a row per policy and
+/// disturbance, the cells of [`GroupStats::leading_cells`]).
+pub const AGGREGATE_LEADING: [&str; 6] = [
+    "policy",
+    "disturbance",
+    "reached",
+    "mean t to Θ [s]",
+    "mean cost",
+    "worst cost",
+];
+
+/// The runs of each (policy, disturbance) pair, policies first, in the
+/// order given; `key` gives a run's policy and disturbance. Pairs without
+/// a run are left out.
+pub fn groups<'a, P: PartialEq, R>(
+    policies: &'a [P],
+    disturbances: &'a [String],
+    runs: &'a [R],
+    key: impl Fn(&'a R) -> (&'a P, &'a str),
+) -> Vec<(&'a P, &'a String, Vec<&'a R>)> {
+    let mut groups = Vec::new();
     for policy in policies {
         for disturbance in disturbances {
-            let reports: Vec<&SimReport> = runs
+            let group: Vec<&R> = runs
                 .iter()
-                .filter(|r| r.policy == *policy && r.trace.report.disturbance == *disturbance)
-                .map(|r| &r.trace.report)
+                .filter(|run| key(*run) == (policy, disturbance.as_str()))
                 .collect();
-            if reports.is_empty() {
-                continue;
+            if !group.is_empty() {
+                groups.push((policy, disturbance, group));
             }
-            let times: Vec<f64> = reports.iter().filter_map(|r| r.t_reach_s).collect();
-            let mean = |values: &[f64]| {
-                if values.is_empty() {
-                    NONE.to_string()
-                } else {
-                    format!("{:.3}", values.iter().sum::<f64>() / values.len() as f64)
-                }
-            };
-            let costs: Vec<f64> = reports.iter().map(|r| r.cost).collect();
-            let p50s: Vec<f64> = reports
-                .iter()
-                .filter_map(|r| r.solve_us.as_ref().map(|t| t.p50))
-                .collect();
-            rows.push(vec![
-                policy.to_string(),
-                disturbance.clone(),
-                format!("{}/{}", times.len(), reports.len()),
-                mean(&times),
-                mean(&costs),
-                format!("{:.3}", costs.iter().copied().fold(f64::NAN, f64::max)),
-                if p50s.is_empty() {
-                    NONE.to_string()
-                } else {
-                    format!("{:.0}", p50s.iter().sum::<f64>() / p50s.len() as f64)
-                },
-            ]);
         }
     }
+    groups
+}
+
+/// What every aggregate table says about one group of runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupStats {
+    /// Runs that reached Θ.
+    pub reached: usize,
+    /// Runs in the group.
+    pub runs: usize,
+    /// Mean time to Θ over the runs that reached it, seconds.
+    pub mean_t_reach_s: Option<f64>,
+    /// Mean cost.
+    pub mean_cost: Option<f64>,
+    /// Largest cost.
+    pub worst_cost: Option<f64>,
+    /// Mean of the runs' solve-time medians, microseconds (MPC only).
+    pub mean_solve_p50_us: Option<f64>,
+}
+
+impl GroupStats {
+    /// The statistics of `reports`.
+    pub fn of<'a>(reports: impl IntoIterator<Item = &'a SimReport>) -> Self {
+        let reports: Vec<&SimReport> = reports.into_iter().collect();
+        let times: Vec<f64> = reports.iter().filter_map(|r| r.t_reach_s).collect();
+        let costs: Vec<f64> = reports.iter().map(|r| r.cost).collect();
+        let p50s: Vec<f64> = reports
+            .iter()
+            .filter_map(|r| r.solve_us.as_ref().map(|t| t.p50))
+            .collect();
+        Self {
+            reached: times.len(),
+            runs: reports.len(),
+            mean_t_reach_s: mean(&times),
+            mean_cost: mean(&costs),
+            worst_cost: costs.iter().copied().reduce(f64::max),
+            mean_solve_p50_us: mean(&p50s),
+        }
+    }
+
+    /// The cells under [`AGGREGATE_LEADING`], the costs with
+    /// `cost_digits` decimals.
+    pub fn leading_cells(
+        &self,
+        policy: String,
+        disturbance: String,
+        cost_digits: usize,
+    ) -> Vec<String> {
+        vec![
+            policy,
+            disturbance,
+            format!("{}/{}", self.reached, self.runs),
+            cell(self.mean_t_reach_s, 3),
+            cell(self.mean_cost, cost_digits),
+            cell(self.worst_cost, cost_digits),
+        ]
+    }
+}
+
+/// Aggregates per policy and disturbance: runs reached, mean time to Θ over
+/// the reached runs, mean and worst cost, mean solve p50.
+pub fn aggregate_table(policies: &[PolicyLabel], disturbances: &[String], runs: &[Run]) -> String {
+    let mut header = AGGREGATE_LEADING.to_vec();
+    header.push("mean solve p50 [µs]");
+    let rows: Vec<Vec<String>> = groups(policies, disturbances, runs, |run| {
+        (&run.policy, run.trace.report.disturbance.as_str())
+    })
+    .into_iter()
+    .map(|(policy, disturbance, group)| {
+        let stats = GroupStats::of(group.iter().map(|run| &run.trace.report));
+        let mut row = stats.leading_cells(policy.to_string(), disturbance.clone(), 3);
+        row.push(cell(stats.mean_solve_p50_us, 0));
+        row
+    })
+    .collect();
     markdown(&header, &rows)
 }
