@@ -106,11 +106,11 @@ pub fn model_name(role: &Role) -> anyhow::Result<Option<String>> {
         }))
     };
     match role {
-        Role::Run(args) => match &args.model.model {
+        Role::Run(args) => match &args.scenario.model.model {
             Some(name) => Ok(Some(name.clone())),
             None => from_file(args.config.as_deref()),
         },
-        Role::Sim(args) => Ok(args.model.model.clone()),
+        Role::Sim(args) => Ok(args.scenario.model.model.clone()),
         Role::Plant(args) => from_file(args.scenario.as_deref()),
         Role::Controller(args) => from_file(args.scenario.as_deref()),
         Role::Recorder(args) => match &args.command {

@@ -8,35 +8,28 @@
 //! `t-max`. The cost is `∫ L` up to that sample.
 
 use crate::exit::{self, bad_input};
-use crate::launcher::args::{apply_model_flags, check_scenario, ScenarioFlags};
+use crate::launcher::args::{apply_model_flags, check_scenario};
 use crate::system::System;
 use clap::Args;
 use controller::policy::{PolicyConfig, PolicyKind};
 use serde::Serialize;
 use shared::disturbance::DisturbanceSpec;
-use shared::flags::{ModelFlags, PolicyFlags, SolverFlags, StartFlags};
+use shared::flags::ScenarioFlags;
 use shared::model::{Model, State};
 use shared::scenario::Scenario;
 use shared::unicycle::{Formulas, Unicycle, UnicycleParams, UnicycleState};
 use std::process::ExitCode;
 
-/// Flags of `sim`: the same flag structs as `run` (one definition,
+/// Flags of `sim`: the same [`ScenarioFlags`] as `run` (one definition,
 /// flattened), with `sim`'s own defaults: `k_aux`, no disturbance, and for
 /// the unicycle the start [`UNICYCLE_SIM_X0`].
 #[derive(Debug, Clone, Default, Args)]
 pub struct SimArgs {
-    /// `--model`, `--formulas`, `--delta`.
+    /// The scenario's flags, shared with `run` (`--model`, `--formulas`,
+    /// `--delta`, `--x0`, `--disturbance`, `--t-max`, `--policy`, `--nc`,
+    /// `--adversary`, `--threads`).
     #[command(flatten)]
-    pub model: ModelFlags,
-    /// `--x0`, `--disturbance`, `--t-max`.
-    #[command(flatten)]
-    pub start: StartFlags,
-    /// `--policy`, `--nc`, `--adversary`.
-    #[command(flatten)]
-    pub policy: PolicyFlags,
-    /// `--threads`.
-    #[command(flatten)]
-    pub solver: SolverFlags,
+    pub scenario: ScenarioFlags,
     /// Print one JSON object instead of a human summary.
     #[arg(long)]
     pub json: bool,
@@ -216,13 +209,7 @@ where
         x0: default_x0.unwrap_or_default(),
         ..Scenario::default()
     };
-    let flags = ScenarioFlags {
-        model: &args.model,
-        start: &args.start,
-        policy: &args.policy,
-        solver: &args.solver,
-    };
-    let (design, _) = apply_model_flags(system, &mut scenario, &flags)?;
+    let (design, _) = apply_model_flags(system, &mut scenario, &args.scenario)?;
     let run = check_scenario(system, &mut scenario, design)?;
     let x0 = run.design.normalize_state(&run.x0);
     let formulas = report_formulas.then_some(scenario.formulas);

@@ -1,7 +1,8 @@
 //! The command-line flags that set scenario values, one struct per
 //! concern, defined once and flattened (`#[command(flatten)]`) into every
-//! command that takes them: `run` and `sim` take all four, `replay` the
-//! policy's, the `controller` process the solver's.
+//! command that takes them: `run` and `sim` take all four, as one
+//! [`ScenarioFlags`], `replay` the policy's, the `controller` process the
+//! solver's.
 //!
 //! Every field is an `Option`: unset means "the command's default", which
 //! is not the same everywhere (`run` defaults to the scenario's MPC, `sim`
@@ -133,6 +134,24 @@ impl SolverFlags {
         }
         Ok(())
     }
+}
+
+/// Every flag that sets a scenario value, by concern: what `run` and `sim`
+/// both take (flattened into each, so the two define no flag twice).
+#[derive(Debug, Clone, Default, Args)]
+pub struct ScenarioFlags {
+    /// `--model`, `--formulas`, `--delta`.
+    #[command(flatten)]
+    pub model: ModelFlags,
+    /// `--x0`, `--disturbance`, `--t-max`.
+    #[command(flatten)]
+    pub start: StartFlags,
+    /// `--policy`, `--nc`, `--adversary`.
+    #[command(flatten)]
+    pub policy: PolicyFlags,
+    /// `--threads` (of the solver; for `run`, the controller's).
+    #[command(flatten)]
+    pub solver: SolverFlags,
 }
 
 #[cfg(test)]

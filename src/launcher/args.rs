@@ -10,7 +10,7 @@ use crate::sim::{parse_disturbance, parse_state};
 use crate::system::resolve::{params_of, smallest, x0_of, ModelRun};
 use crate::system::{ParamInvalid, System};
 use clap::Args;
-use shared::flags::{ModelFlags, PolicyFlags, SolverFlags, StartFlags};
+use shared::flags::ScenarioFlags;
 use shared::model::{Model, State};
 use shared::scenario::{ClockMode, PlantSource, Scenario};
 use std::path::PathBuf;
@@ -19,18 +19,11 @@ use std::path::PathBuf;
 /// `--config`, else the scenario defaults.
 #[derive(Debug, Clone, Default, Args)]
 pub struct RunArgs {
-    /// `--model`, `--formulas`, `--delta`.
+    /// The scenario's flags, shared with `sim` (`--model`, `--formulas`,
+    /// `--delta`, `--x0`, `--disturbance`, `--t-max`, `--policy`, `--nc`,
+    /// `--adversary`, `--threads`).
     #[command(flatten)]
-    pub model: ModelFlags,
-    /// `--x0`, `--disturbance`, `--t-max`.
-    #[command(flatten)]
-    pub start: StartFlags,
-    /// `--policy`, `--nc`, `--adversary`.
-    #[command(flatten)]
-    pub policy: PolicyFlags,
-    /// `--threads` (of the controller).
-    #[command(flatten)]
-    pub solver: SolverFlags,
+    pub scenario: ScenarioFlags,
     /// Clock mode (default realtime).
     #[arg(long, value_enum)]
     pub mode: Option<ClockMode>,
@@ -104,7 +97,7 @@ pub fn resolve_for<S, const N: usize, const M: usize, const P: usize>(
 where
     S: System<N, M, P>,
 {
-    let mut disturbance_given = args.start.disturbance.is_some();
+    let mut disturbance_given = args.scenario.start.disturbance.is_some();
     let mut s = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -121,13 +114,7 @@ where
     if !disturbance_given {
         s.disturbance = system.default_disturbance().to_string();
     }
-    let flags = ScenarioFlags {
-        model: &args.model,
-        start: &args.start,
-        policy: &args.policy,
-        solver: &args.solver,
-    };
-    let (design, flag_x0) = apply_model_flags(system, &mut s, &flags)?;
+    let (design, flag_x0) = apply_model_flags(system, &mut s, &args.scenario)?;
     if let Some(x) = flag_x0 {
         // A flag's x0 is written normalised (the unicycle: θ wrapped), as
         // the launcher always wrote it; a config file's as given.
@@ -155,19 +142,6 @@ where
     Ok((s, run))
 }
 
-/// The flags `run` and `sim` share, by concern.
-#[derive(Debug, Clone, Copy)]
-pub struct ScenarioFlags<'a> {
-    /// `--model`, `--formulas`, `--delta`.
-    pub model: &'a ModelFlags,
-    /// `--x0`, `--disturbance`, `--t-max`.
-    pub start: &'a StartFlags,
-    /// `--policy`, `--nc`, `--adversary`.
-    pub policy: &'a PolicyFlags,
-    /// `--threads`.
-    pub solver: &'a SolverFlags,
-}
-
 /// Sets the shared flags' values in `s` (over its defaults or config
 /// file), each checked with the error naming the flag and its value, and
 /// builds the design they name. Returns the design and `--x0` as parsed
@@ -176,7 +150,7 @@ pub struct ScenarioFlags<'a> {
 pub fn apply_model_flags<S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     s: &mut Scenario,
-    flags: &ScenarioFlags<'_>,
+    flags: &ScenarioFlags,
 ) -> anyhow::Result<(S::Design, Option<State<N>>)>
 where
     S: System<N, M, P>,
@@ -294,6 +268,7 @@ impl RunArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared::flags::StartFlags;
 
     #[test]
     fn flags_override_the_config_file_and_bad_values_name_the_flag() {
@@ -303,9 +278,12 @@ mod tests {
         std::fs::write(&config, "t_max = 5.0\nmode = \"lockstep\"\nnc = 3\n").unwrap();
         let args = RunArgs {
             config: Some(config.clone()),
-            start: StartFlags {
-                t_max: Some(7.0),
-                ..StartFlags::default()
+            scenario: ScenarioFlags {
+                start: StartFlags {
+                    t_max: Some(7.0),
+                    ..StartFlags::default()
+                },
+                ..ScenarioFlags::default()
             },
             run_id: Some("a".into()),
             ..RunArgs::default()
@@ -319,9 +297,12 @@ mod tests {
         let error = resolve(&args).unwrap_err().to_string();
         assert!(error.contains("speed"), "{error}");
         let bad = RunArgs {
-            start: StartFlags {
-                x0: Some("1,2".into()),
-                ..StartFlags::default()
+            scenario: ScenarioFlags {
+                start: StartFlags {
+                    x0: Some("1,2".into()),
+                    ..StartFlags::default()
+                },
+                ..ScenarioFlags::default()
             },
             ..RunArgs::default()
         };
