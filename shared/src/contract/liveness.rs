@@ -142,12 +142,12 @@ struct Known {
 
 /// One listing of the run's nodes (this process's own node left out).
 #[derive(Debug)]
-struct Snapshot {
+pub(super) struct Snapshot {
     /// When the listing started: a snapshot older than the last applied
     /// one is stale and skipped.
     taken: Instant,
     /// Living peers: node id, role, pid.
-    alive: Vec<(u128, String, u32)>,
+    pub(super) alive: Vec<(u128, String, u32)>,
     /// Dead peers: node id, role, pid, whether this listing removed their
     /// stale resources.
     dead: Vec<(u128, String, u32, bool)>,
@@ -160,14 +160,17 @@ fn list_run_nodes(config: &Config, run_id: &str, own_id: u128) -> Result<Snapsho
     crate::timeline::span(
         crate::timeline::Stage::ListingBegin,
         crate::timeline::Stage::ListingEnd,
-        || list_run_nodes_now(config, run_id, own_id),
+        || list_run_nodes_now(config, run_id, Some(own_id)),
     )
 }
 
-fn list_run_nodes_now(
+/// The listing of [`list_run_nodes`] without its timeline span: the one
+/// listing of a run's nodes, also behind [`super::stale::live_roles`]
+/// (which has no node of its own to leave out: `own_id` `None`).
+pub(super) fn list_run_nodes_now(
     config: &Config,
     run_id: &str,
-    own_id: u128,
+    own_id: Option<u128>,
 ) -> Result<Snapshot, LivenessError> {
     let taken = Instant::now();
     let mut alive = Vec::new();
@@ -192,7 +195,7 @@ fn list_run_nodes_now(
             }
             return CallbackProgression::Continue;
         };
-        if view_id == own_id {
+        if Some(view_id) == own_id {
             return CallbackProgression::Continue;
         }
         let pid = details.map_or(0, |details| details.process_id().value() as u32);

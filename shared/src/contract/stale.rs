@@ -38,9 +38,8 @@
 //! use by a living process? — from iceoryx2's node registry, which is
 //! also where a dead peer's stale resources are removed.
 
-use super::liveness::{role_of, LivenessError};
+use super::liveness::{list_run_nodes_now, LivenessError};
 use iceoryx2::config::Config;
-use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::prelude::*;
 use std::os::unix::fs::PermissionsExt;
 use std::path::PathBuf;
@@ -335,41 +334,19 @@ fn remove_uninitialised_segments(prefix: &str, min_age: Duration) -> usize {
 }
 
 /// The roles and process ids of the *living* nodes of run `run_id`
-/// (`mmpc/<run_id>/<role>`). Dead nodes of the run have their stale
-/// resources removed on the way.
+/// (`mmpc/<run_id>/<role>`), from the same listing a [`Liveness`] watcher
+/// makes: dead nodes have their stale resources removed on the way (this
+/// run's and any other run's).
+///
+/// [`Liveness`]: super::liveness::Liveness
 pub fn live_roles(run_id: &str) -> Result<Vec<(String, u32)>, LivenessError> {
     set_log_level_from_env_or(LogLevel::Error);
-    let mut live = Vec::new();
-    let mut dead = Vec::new();
-    Node::<ipc::Service>::list(Config::global_config(), |state| {
-        match state {
-            NodeState::Alive(view) => {
-                if let Some(details) = view.details() {
-                    if let Some(role) = role_of(details.name().as_str(), run_id) {
-                        live.push((role.to_string(), details.process_id().value() as u32));
-                    }
-                }
-            }
-            NodeState::Dead(view) => {
-                let ours = view
-                    .details()
-                    .as_ref()
-                    .is_some_and(|d| role_of(d.name().as_str(), run_id).is_some());
-                if ours {
-                    dead.push(view);
-                }
-            }
-            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| LivenessError {
-        reason: format!("{e:?}"),
-    })?;
-    for view in dead {
-        let _ = view.try_remove_stale_resources();
-    }
-    Ok(live)
+    let snapshot = list_run_nodes_now(Config::global_config(), run_id, None)?;
+    Ok(snapshot
+        .alive
+        .into_iter()
+        .map(|(_, role, pid)| (role, pid))
+        .collect())
 }
 
 #[cfg(test)]
