@@ -9,11 +9,12 @@
 
 mod ipc_support;
 
+use ipc_support::realtime::RealtimeRun;
 use ipc_support::*;
 use mcap::read::Options;
 use mcap::MessageStream;
 use std::collections::{BTreeSet, HashMap};
-use std::process::{Command as Process, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 /// Sequence numbers per topic, and the texts of the `samples_dropped`
@@ -62,72 +63,27 @@ fn events_total(events: &[String], topic: &str) -> u64 {
         .sum()
 }
 
-fn recorder_pid(launcher: u32) -> u32 {
-    let children =
-        std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).unwrap();
-    children
-        .split_whitespace()
-        .filter_map(|pid| pid.parse::<u32>().ok())
-        .find(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .map(|c| String::from_utf8_lossy(&c).contains("recorder"))
-                .unwrap_or(false)
-        })
-        .expect("the launcher's recorder")
-}
-
 #[test]
 fn a_stopped_recorder_in_realtime_reports_exactly_the_samples_missing_from_its_file() {
     let id = run_id("rt-drops");
     let dir = temp_dir(&id);
-    let launcher = Process::new(BIN)
-        .args([
-            "run", "--plant", "external", "--mode", "realtime", "--policy", "kaux",
-        ])
-        .args([
-            "--delta", "0.002", "--t-max", "7", "--x0", "0,0,0", "--run-id", &id,
-        ])
-        .args(["--json", "--quiet", "--output-dir"])
-        .arg(&dir)
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let scenario = dir.join(&id).join("scenario.toml");
-    wait_until("the scenario file", Duration::from_secs(30), || {
-        scenario.exists()
-    });
-    let mut plant = spawn(&[
-        "plant",
-        "--run-id",
+    let run = RealtimeRun::start(
         &id,
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--ignore-target",
-    ]);
+        &dir,
+        &["--delta", "0.002", "--t-max", "7"],
+        Stdio::inherit(),
+    );
     // Let the run go for a while, then stop the recorder for 3 s.
-    let names = shared::contract::ServiceNames::new(&id).unwrap();
-    let node = shared::contract::ports::create_node("rt-drops-watcher").unwrap();
-    let states = shared::contract::ports::Receiver::<shared::contract::StateSample>::open(
-        &node,
-        &names.state,
-        &shared::contract::STATE_QOS,
-    )
-    .unwrap();
-    wait_until("sample 500", Duration::from_secs(30), || {
-        std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.sequence >= 500)
-    });
-    let recorder = recorder_pid(launcher.id()).to_string();
-    let signal = |name: &str| {
-        assert!(Process::new("kill")
-            .args([name, &recorder])
-            .status()
-            .unwrap()
-            .success());
-    };
-    signal("-STOP");
+    run.wait_for_sample("rt-drops-watcher", 500);
+    let RealtimeRun {
+        launcher,
+        mut plant,
+        ..
+    } = run;
+    let recorder = launcher_child(launcher.id(), "recorder");
+    signal(recorder, "STOP");
     std::thread::sleep(Duration::from_secs(3));
-    signal("-CONT");
+    signal(recorder, "CONT");
     assert_eq!(wait_exit(&mut plant, Duration::from_secs(60)), 3);
     let output = launcher.wait_with_output().unwrap();
     let summary: serde_json::Value = serde_json::from_slice(&output.stdout)

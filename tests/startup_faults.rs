@@ -14,7 +14,7 @@
 
 mod ipc_support;
 
-use ipc_support::{run_id, spawn, temp_dir, wait_exit, wait_status};
+use ipc_support::{run_id, signal, spawn, temp_dir, wait_exit, wait_status};
 use shared::rng::SplitMix64;
 use std::time::{Duration, Instant};
 
@@ -44,14 +44,6 @@ fn kill_all(pids: &[u32]) {
             .args(["-KILL", &pid.to_string()])
             .status();
     }
-}
-
-fn signal(pid: u32, name: &str) {
-    let status = std::process::Command::new("kill")
-        .args([&format!("-{name}"), &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success(), "kill -{name} {pid}");
 }
 
 /// The signal numbers the test sends (Linux).

@@ -9,31 +9,10 @@
 
 mod ipc_support;
 
+use ipc_support::realtime::RealtimeRun;
 use ipc_support::*;
-use std::process::{Command as Process, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
-
-fn controller_pid(launcher: u32) -> u32 {
-    let children =
-        std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).unwrap();
-    children
-        .split_whitespace()
-        .filter_map(|pid| pid.parse::<u32>().ok())
-        .find(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .map(|c| c.split(|b| *b == 0).next() == Some(b"controller"))
-                .unwrap_or(false)
-        })
-        .expect("the launcher's controller")
-}
-
-fn signal(pid: u32, name: &str) {
-    assert!(Process::new("kill")
-        .args([name, &pid.to_string()])
-        .status()
-        .unwrap()
-        .success());
-}
 
 #[test]
 fn sigstop_and_sigcont_of_the_plant_and_the_controller_do_not_end_a_realtime_run() {
@@ -41,49 +20,26 @@ fn sigstop_and_sigcont_of_the_plant_and_the_controller_do_not_end_a_realtime_run
     let id = run_id("stopcont");
     let dir = temp_dir(&id);
     let t_max = 4.0;
-    let launcher = Process::new(BIN)
-        .args([
-            "run", "--plant", "external", "--mode", "realtime", "--policy", "kaux",
-        ])
-        .args(["--delta", "0.01", "--x0", "0,0,0", "--run-id", &id])
-        .args(["--t-max", &t_max.to_string()])
-        .args(["--json", "--quiet", "--output-dir"])
-        .arg(&dir)
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let scenario = dir.join(&id).join("scenario.toml");
-    wait_until("the scenario file", Duration::from_secs(30), || {
-        scenario.exists()
-    });
-    let mut plant = spawn(&[
-        "plant",
-        "--run-id",
+    let run = RealtimeRun::start(
         &id,
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--ignore-target",
-    ]);
-    let names = shared::contract::ServiceNames::new(&id).unwrap();
-    let node = shared::contract::ports::create_node("stopcont-watcher").unwrap();
-    let states = shared::contract::ports::Receiver::<shared::contract::StateSample>::open(
-        &node,
-        &names.state,
-        &shared::contract::STATE_QOS,
-    )
-    .unwrap();
-    wait_until("sample 30", Duration::from_secs(30), || {
-        std::iter::from_fn(|| states.receive().ok().flatten()).any(|s| s.sequence >= 30)
-    });
-    let controller = controller_pid(launcher.id());
+        &dir,
+        &["--delta", "0.01", "--t-max", &t_max.to_string()],
+        Stdio::inherit(),
+    );
+    run.wait_for_sample("stopcont-watcher", 30);
+    let RealtimeRun {
+        launcher,
+        mut plant,
+        ..
+    } = run;
+    let controller = launcher_child(launcher.id(), "controller");
     // Three stops of each, 200 ms apart, so that each is caught in one of
     // its waits (sleep, command wait, state wait).
     for _ in 0..3 {
         for pid in [plant.id(), controller] {
-            signal(pid, "-STOP");
+            signal(pid, "STOP");
             std::thread::sleep(Duration::from_millis(150));
-            signal(pid, "-CONT");
+            signal(pid, "CONT");
             std::thread::sleep(Duration::from_millis(200));
         }
     }

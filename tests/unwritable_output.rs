@@ -12,6 +12,7 @@
 
 mod ipc_support;
 
+use ipc_support::realtime::RealtimeRun;
 use ipc_support::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -104,28 +105,16 @@ fn a_disk_that_fills_during_the_run_is_reported_not_recorded_with_the_path_and_t
     let id = run_id("full-out");
     // 6 s at 200 Hz with a plant that never ends in Θ: ≈ 0.6 MB of
     // recording, the tmpfs is full after about 2 s.
-    let launcher = launcher(
+    let RealtimeRun {
+        launcher,
+        mut plant,
+        ..
+    } = RealtimeRun::start(
         &id,
         &mount.dir,
-        &[
-            "--plant", "external", "--mode", "realtime", "--policy", "kaux", "--delta", "0.005",
-            "--t-max", "6", "--x0", "0,0,0",
-        ],
-    )
-    .spawn()
-    .unwrap();
-    let scenario = mount.dir.join(&id).join("scenario.toml");
-    wait_until("the scenario file", Duration::from_secs(30), || {
-        scenario.exists()
-    });
-    let mut plant = spawn(&[
-        "plant",
-        "--run-id",
-        &id,
-        "--scenario",
-        scenario.to_str().unwrap(),
-        "--ignore-target",
-    ]);
+        &["--delta", "0.005", "--t-max", "6"],
+        Stdio::piped(),
+    );
     assert_eq!(wait_exit(&mut plant, Duration::from_secs(60)), 3);
     let output = launcher.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);

@@ -5,6 +5,7 @@
 pub mod fuzz;
 pub mod load;
 pub mod lockstep;
+pub mod realtime;
 
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
 use shared::contract::{Command, StateSample, COMMAND_QOS, STATE_QOS};
@@ -50,6 +51,32 @@ pub fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
+/// The pid of the child of process `launcher` that runs `role` (the
+/// launcher starts each of its processes with its role as `argv[0]`).
+pub fn launcher_child(launcher: u32, role: &str) -> u32 {
+    let children =
+        std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).unwrap();
+    children
+        .split_whitespace()
+        .filter_map(|pid| pid.parse::<u32>().ok())
+        .find(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| c.split(|b| *b == 0).next() == Some(role.as_bytes()))
+                .unwrap_or(false)
+        })
+        .unwrap_or_else(|| panic!("the launcher's {role}"))
+}
+
+/// Sends the signal `name` (`STOP`, `CONT`, …) to `pid` with `kill`;
+/// panics if it was not delivered.
+pub fn signal(pid: u32, name: &str) {
+    let status = Process::new("kill")
+        .args([&format!("-{name}"), &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success(), "kill -{name} {pid}");
+}
+
 /// Sends SIGTERM.
 pub fn terminate(child: &Child) {
     let _ = Process::new("kill")
@@ -82,22 +109,31 @@ pub fn wait_exit(child: &mut Child, timeout: Duration) -> i32 {
 /// directory under `dir` and a JSON summary on stdout; `extra` flags are
 /// appended (e.g. `--x0`). The launcher waits for a plant of run `id`.
 pub fn external_launcher(id: &str, dir: &std::path::Path, mode: &str, extra: &[&str]) -> Child {
-    let mut args = vec![
-        "run",
-        "--plant",
-        "external",
-        "--mode",
-        mode,
-        "--policy",
-        "kaux",
-        "--run-id",
-        id,
-        "--output-dir",
-        dir.to_str().expect("a UTF-8 temp dir"),
-        "--json",
-    ];
-    args.extend_from_slice(extra);
-    spawn(&args)
+    external_launcher_command(id, dir, mode, extra)
+        .spawn()
+        .unwrap()
+}
+
+/// The command of [`external_launcher`], not yet spawned (stdin null,
+/// stdout piped, iceoryx2 warnings silenced), for a caller that redirects
+/// more of it.
+pub fn external_launcher_command(
+    id: &str,
+    dir: &std::path::Path,
+    mode: &str,
+    extra: &[&str],
+) -> Process {
+    let mut command = Process::new(BIN);
+    command
+        .args(["run", "--plant", "external", "--mode", mode])
+        .args(["--policy", "kaux", "--run-id", id, "--output-dir"])
+        .arg(dir)
+        .arg("--json")
+        .args(extra)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped());
+    command
 }
 
 /// A turn for a realtime run: the tests of one binary run in parallel
