@@ -7,12 +7,13 @@
 
 mod ipc_support;
 
+use ipc_support::played::PlayedPlant;
 use ipc_support::*;
 use shared::contract::handshake::PLANT_GRACE_S;
 use shared::contract::ports::{create_node, Receiver, Sender};
 use shared::contract::{
-    command_status, state_flags, Command, Event, EventCode, ServiceNames, StateSample, COMMAND_QOS,
-    EVENTS_QOS, STATE_QOS,
+    command_status, state_flags, Command, EventCode, ServiceNames, StateSample, COMMAND_QOS,
+    STATE_QOS,
 };
 use shared::scenario::Scenario;
 use std::process::{Child, Stdio};
@@ -119,19 +120,14 @@ fn a_realtime_stall_is_reported() {
     let dir = temp_dir(&id);
     let scenario_path = scenario_file(&dir, "policy = \"kaux\"\nmode = \"realtime\"\n");
     let delta = Scenario::load(&scenario_path).unwrap().params().delta;
-    let names = ServiceNames::new(&id).unwrap();
-    let node = create_node("test-plant").unwrap();
-    let commands = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
-    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
-    let states = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let mut controller = spawn(&[
-        "controller",
-        "--run-id",
-        &id,
-        "--scenario",
-        scenario_path.to_str().unwrap(),
-    ]);
-    wait_until("the controller", WAIT, || peers(&node, &names).1 > 0);
+    let plant = PlayedPlant::open(&id, "test-plant");
+    let mut controller = plant.spawn_controller(&scenario_path, WAIT);
+    let PlayedPlant {
+        commands,
+        events,
+        states,
+        ..
+    } = plant;
     let sample = |k: u64| StateSample::new(k, k as f64 * delta, &[0.5, 0.0, 1.0], 0).unwrap();
     for k in (0..=9).chain([71]) {
         states.send(sample(k)).unwrap();

@@ -21,11 +21,12 @@ use controller::policy::{AdversaryKind, Policy, PolicyConfig, PolicyKind};
 use ipc_support::fuzz::{
     collect, collect_events, fuzz_settings, KillOnDrop, Rng, SeedReport, Tally, NON_FINITE,
 };
+use ipc_support::played::PlayedPlant;
 use ipc_support::*;
 use shared::contract::ports::{create_node, Receiver, Sender};
 use shared::contract::{
     command_status, state_flags, Command, Event, EventCode, EventSource, ScenarioAnnouncement,
-    ServiceNames, StateSample, COMMAND_QOS, EVENTS_QOS, STATE_QOS,
+    ServiceNames, StateSample, STATE_QOS,
 };
 use shared::scenario::Scenario;
 use shared::unicycle::Unicycle;
@@ -323,19 +324,14 @@ fn controller_survives_a_seeded_stream_of_bad_samples() {
     )
     .unwrap();
 
-    let names = ServiceNames::new(&id).unwrap();
-    let node = create_node("fuzz-plant").unwrap();
-    let commands = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
-    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
-    let states = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let mut controller = KillOnDrop(spawn(&[
-        "controller",
-        "--run-id",
-        &id,
-        "--scenario",
-        scenario_path.to_str().unwrap(),
-    ]));
-    wait_until("the controller", WAIT, || peers(&node, &names).1 > 0);
+    let plant = PlayedPlant::open(&id, "fuzz-plant");
+    let mut controller = KillOnDrop(plant.spawn_controller(&scenario_path, WAIT));
+    let PlayedPlant {
+        commands,
+        events,
+        states,
+        ..
+    } = plant;
 
     let mut gen = Generator {
         rng: Rng::new(seed),

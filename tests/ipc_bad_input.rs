@@ -4,6 +4,7 @@
 
 mod ipc_support;
 
+use ipc_support::played::PlayedPlant;
 use ipc_support::*;
 use shared::contract::ports::{create_node, Receiver, Sender};
 use shared::contract::{
@@ -19,19 +20,14 @@ fn controller_rejects_bad_samples_with_named_events_and_stop_commands() {
     let id = run_id("badsamples");
     let dir = temp_dir(&id);
     let scenario = scenario_file(&dir, "policy = \"kaux\"\n");
-    let names = ServiceNames::new(&id).unwrap();
-    let node = create_node("test-plant").unwrap();
-    let commands = Receiver::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
-    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
-    let states = Sender::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let mut controller = spawn(&[
-        "controller",
-        "--run-id",
-        &id,
-        "--scenario",
-        scenario.to_str().unwrap(),
-    ]);
-    wait_until("the controller", WAIT, || peers(&node, &names).1 > 0);
+    let plant = PlayedPlant::open(&id, "test-plant");
+    let mut controller = plant.spawn_controller(&scenario, WAIT);
+    let PlayedPlant {
+        commands,
+        events,
+        states,
+        ..
+    } = plant;
 
     // time_s = k δ, as the handshake requires (another δ is refused).
     let delta = shared::scenario::Scenario::default().params().delta;

@@ -5,6 +5,7 @@
 pub mod fuzz;
 pub mod load;
 pub mod lockstep;
+pub mod played;
 pub mod realtime;
 
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
