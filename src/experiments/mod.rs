@@ -62,6 +62,25 @@ pub const FULL_T_MAX_S: f64 = 20.0;
 /// `t-max` of `--quick`, seconds.
 pub const QUICK_T_MAX_S: f64 = 10.0;
 
+/// The plant disturbances of every experiments plan, for a bound `d_max`:
+/// none, `+d_max`, `−d_max` and the seeded random one; `quick`: none and
+/// `−d_max` only.
+pub fn plan_disturbances(d_max: f64, quick: bool) -> Vec<DisturbanceSpec> {
+    if quick {
+        vec![
+            DisturbanceSpec::None,
+            DisturbanceSpec::Const { value: -d_max },
+        ]
+    } else {
+        vec![
+            DisturbanceSpec::None,
+            DisturbanceSpec::Const { value: d_max },
+            DisturbanceSpec::Const { value: -d_max },
+            DisturbanceSpec::Random { seed: RANDOM_SEED },
+        ]
+    }
+}
+
 /// The plan of the full run (`quick = false`) or of `--quick`.
 pub fn default_plan(quick: bool, t_max_s: Option<f64>) -> anyhow::Result<runs::Plan> {
     let model = build_model("corrected", None)?;
@@ -74,19 +93,7 @@ pub fn default_plan(quick: bool, t_max_s: Option<f64>) -> anyhow::Result<runs::P
     } else {
         states::ALL.to_vec()
     };
-    let disturbances = if quick {
-        vec![
-            DisturbanceSpec::None,
-            DisturbanceSpec::Const { value: -d_max },
-        ]
-    } else {
-        vec![
-            DisturbanceSpec::None,
-            DisturbanceSpec::Const { value: d_max },
-            DisturbanceSpec::Const { value: -d_max },
-            DisturbanceSpec::Random { seed: RANDOM_SEED },
-        ]
-    };
+    let disturbances = plan_disturbances(d_max, quick);
     Ok(runs::Plan {
         model,
         states,

@@ -18,7 +18,7 @@
 
 use super::runs::PolicyLabel;
 use super::table::{cell, groups, markdown, time_cell, GroupStats, AGGREGATE_LEADING};
-use super::{ExperimentsArgs, QUICK_T_MAX_S, RANDOM_SEED};
+use super::{plan_disturbances, ExperimentsArgs, QUICK_T_MAX_S};
 use crate::closed_loop::run_traced_for;
 use crate::exit::bad_input;
 use crate::sim::SimReport;
@@ -121,33 +121,20 @@ where
         grid
     };
     let d_max = smallest(&design.disturbance_max());
-    let (disturbances, policies) = if quick {
-        (
-            vec![
-                DisturbanceSpec::None,
-                DisturbanceSpec::Const { value: -d_max },
-            ],
-            vec![PolicyLabel::Kaux, PolicyLabel::mpc(1), PolicyLabel::mpc(2)],
-        )
+    let disturbances = plan_disturbances(d_max, quick);
+    let policies = if quick {
+        vec![PolicyLabel::Kaux, PolicyLabel::mpc(1), PolicyLabel::mpc(2)]
     } else {
-        (
-            vec![
-                DisturbanceSpec::None,
-                DisturbanceSpec::Const { value: d_max },
-                DisturbanceSpec::Const { value: -d_max },
-                DisturbanceSpec::Random { seed: RANDOM_SEED },
-            ],
-            vec![
-                PolicyLabel::Kaux,
-                PolicyLabel::mpc(1),
-                PolicyLabel::mpc(2),
-                PolicyLabel::mpc(3),
-                PolicyLabel::Mpc {
-                    nc: 2,
-                    adversary: AdversaryKind::Strong,
-                },
-            ],
-        )
+        vec![
+            PolicyLabel::Kaux,
+            PolicyLabel::mpc(1),
+            PolicyLabel::mpc(2),
+            PolicyLabel::mpc(3),
+            PolicyLabel::Mpc {
+                nc: 2,
+                adversary: AdversaryKind::Strong,
+            },
+        ]
     };
     Ok(ModelPlan {
         design,
