@@ -40,12 +40,12 @@
 //!
 //! The report ends with the overhead ratio to the baseline.
 
+use plant::runtime::realtime::OVERRUN_TOLERANCE;
 use shared::contract::ports::{create_node, sleep, IpcNode, Receiver, Sender};
 use shared::contract::{Command, ServiceNames, StateSample, COMMAND_QOS, STATE_QOS};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process, Stdio};
 use std::time::{Duration, Instant};
-use plant::runtime::realtime::OVERRUN_TOLERANCE;
 
 const BIN: &str = env!("CARGO_BIN_EXE_minmax-mpc");
 const DELTA_S: f64 = 0.005;

@@ -777,7 +777,10 @@ mod tests {
         assert!(termination_signal(&node).is_none());
         let sender = continue_thread_after(tid, Duration::from_millis(50));
         let started = Instant::now();
-        assert!(sleep(&node, Duration::from_millis(300)), "not a termination");
+        assert!(
+            sleep(&node, Duration::from_millis(300)),
+            "not a termination"
+        );
         let slept = started.elapsed();
         sender.join().unwrap();
         assert!(slept >= Duration::from_millis(300), "slept only {slept:?}");
