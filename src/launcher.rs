@@ -509,6 +509,21 @@ fn watch(
                         plant_gone_since = None;
                     }
                 }
+                // A plant can live and die between two listings (a lockstep
+                // plant killed within 200 ms of its start), and another
+                // process's listing can remove its dead node before this one
+                // saw it: no listing then ever shows it. Its report's pid
+                // still tells (one host, one pid namespace): gone, and no
+                // plant node listed.
+                let plant_listed = liveness.alive().any(|(role, _)| role == "plant");
+                if let Some(pid) = progress.plant_report.as_ref().map(|r| r.pid) {
+                    if !plant_listed && plant_gone_since.is_none() && process_gone(pid) {
+                        plant_gone_since = Some((
+                            Instant::now(),
+                            format!("the plant of the report (pid {pid}) no longer exists"),
+                        ));
+                    }
+                }
             }
         }
         if let Some((since, why)) = &plant_gone_since {
@@ -542,6 +557,20 @@ fn watch(
             return Ok(Watched::TimedOut);
         }
     }
+}
+
+/// No process `pid` exists (`kill(pid, 0)` answers `ESRCH`; a process of
+/// another user, `EPERM`, exists). Pid 0 is no process.
+fn process_gone(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    if pid <= 0 {
+        return false;
+    }
+    // SAFETY: signal 0 only checks that the process exists; no memory.
+    let rc = unsafe { libc::kill(pid, 0) };
+    rc != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
 }
 
 /// After the final sample: waits (up to [`FINAL_ANSWER_TIMEOUT_S`]) for the

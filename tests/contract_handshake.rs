@@ -82,9 +82,25 @@ fn a_false_target_claim_is_refused_not_reached() {
 /// (32.7 s realtime, 398 s lockstep). Now within the grace.
 #[test]
 fn a_dead_plant_ends_the_run_within_the_grace() {
-    let id = run_id("hs-dead");
+    a_dead_plant_ends_the_run_within_the_grace_with("hs-dead", &[]);
+}
+
+/// A plant no node listing ever shows (here: its node has another name; in
+/// a loaded run: it lived and died between two of the launcher's listings
+/// and another process's listing removed its dead node first, which kept
+/// a CI run waiting 400 s for the wall-clock limit): its report's pid
+/// tells the launcher it is gone.
+#[test]
+fn a_dead_plant_no_listing_showed_ends_the_run_within_the_grace() {
+    a_dead_plant_ends_the_run_within_the_grace_with("hs-unlisted", &["--unlisted"]);
+}
+
+fn a_dead_plant_ends_the_run_within_the_grace_with(name: &str, plant_args: &[&str]) {
+    let id = run_id(name);
     let dir = temp_dir(&id);
-    let mut plant = python_plant(&id, &["--hang-at", "5"]);
+    let mut args = vec!["--hang-at", "5"];
+    args.extend(plant_args);
+    let mut plant = python_plant(&id, &args);
     let launcher = external_launcher(&id, &dir, "lockstep", &[]);
     let names = ServiceNames::new(&id).unwrap();
     let node = create_node("test-watcher").unwrap();

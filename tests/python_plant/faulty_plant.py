@@ -4,6 +4,9 @@ faults the contract tests need (tests/contract_handshake.rs):
 
   --claim-target-at K   flag IN_TARGET | FINAL at sample K, in Θ or not
   --hang-at K           stop at sample K (sleep until killed)
+  --unlisted            name the node mmpc/<run_id>/unlisted, so no node
+                        listing ever shows a plant (as when one lives and
+                        dies between two listings)
 
 Everything else (--run-id, --delta, --x0, --mode, --disturbance) is the
 example's."""
@@ -16,6 +19,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples", "python_plant"))
 from plant import unicycle  # noqa: E402
 
+import minmax_mpc_plant.runtime  # noqa: E402
 from minmax_mpc_plant import PlantRuntime  # noqa: E402
 from minmax_mpc_plant.contract import Mode, StateFlags  # noqa: E402
 
@@ -44,7 +48,11 @@ def main():
     p.add_argument("--disturbance", type=float, default=0.0)
     p.add_argument("--claim-target-at", type=int)
     p.add_argument("--hang-at", type=int)
+    p.add_argument("--unlisted", action="store_true")
     args = p.parse_args()
+    if args.unlisted:
+        create_node = minmax_mpc_plant.runtime.create_node
+        minmax_mpc_plant.runtime.create_node = lambda run_id, role: create_node(run_id, "unlisted")
     stats = FaultyRuntime(
         args.run_id, unicycle(args.disturbance), name="faulty python plant",
         delta_s=args.delta, x0=[float(v) for v in args.x0.split(",")] if args.x0 else None,
