@@ -27,6 +27,10 @@ use shared::unicycle::{Unicycle, UnicycleParams, UnicycleState};
 use std::f64::consts::PI;
 use std::time::Instant;
 
+#[path = "support/digest.rs"]
+mod support;
+use support::{percentile, Digest};
+
 fn states(count: usize, seed: u64) -> Vec<UnicycleState> {
     (0..count as u64)
         .map(|i| {
@@ -82,39 +86,6 @@ fn compare_fast_path(model: Unicycle, cold: &[UnicycleState], repeats: usize) {
             );
         }
     }
-}
-
-/// FNV-1a over 64-bit words.
-#[derive(Clone, Copy)]
-struct Digest(u64);
-
-impl Digest {
-    fn new() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-
-    fn word(&mut self, w: u64) {
-        for byte in w.to_le_bytes() {
-            self.0 ^= byte as u64;
-            self.0 = self.0.wrapping_mul(0x100_0000_01b3);
-        }
-    }
-
-    /// Value, `Λ`, control and status of one solve.
-    fn result(&mut self, r: &SolveResult<3, 2, 1>) {
-        self.word(r.value.to_bits());
-        for lambda in &r.lambdas {
-            lambda.offset.iter().for_each(|v| self.word(v.to_bits()));
-            lambda.gain.iter().for_each(|v| self.word(v.to_bits()));
-        }
-        r.control.iter().for_each(|v| self.word(v.to_bits()));
-        self.word(r.status.name().len() as u64);
-        self.word(r.status.name().as_bytes()[0] as u64);
-    }
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Per-solve minimum over the repeats of one deterministic workload, and

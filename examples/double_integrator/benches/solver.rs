@@ -30,38 +30,9 @@ use shared::unicycle::{Unicycle, UnicycleParams};
 use std::f64::consts::PI;
 use std::time::Instant;
 
-/// FNV-1a over 64-bit words (the unicycle bench's digest).
-#[derive(Clone, Copy)]
-struct Digest(u64);
-
-impl Digest {
-    fn new() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-
-    fn word(&mut self, w: u64) {
-        for byte in w.to_le_bytes() {
-            self.0 ^= byte as u64;
-            self.0 = self.0.wrapping_mul(0x100_0000_01b3);
-        }
-    }
-
-    /// Value, `Λ`, control and status of one solve.
-    fn result<const N: usize, const M: usize, const P: usize>(&mut self, r: &SolveResult<N, M, P>) {
-        self.word(r.value.to_bits());
-        for lambda in &r.lambdas {
-            lambda.offset.iter().for_each(|v| self.word(v.to_bits()));
-            lambda.gain.iter().for_each(|v| self.word(v.to_bits()));
-        }
-        r.control.iter().for_each(|v| self.word(v.to_bits()));
-        self.word(r.status.name().len() as u64);
-        self.word(r.status.name().as_bytes()[0] as u64);
-    }
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
+#[path = "../../../controller/benches/support/digest.rs"]
+mod support;
+use support::{percentile, Digest};
 
 /// Per-solve minimum over the repeats of one deterministic workload, and
 /// the work counts of the first repeat.
