@@ -24,7 +24,7 @@
 
 mod ipc_support;
 
-use ipc_support::{run_id, scenario_file, spawn, temp_dir, terminate, wait_exit};
+use ipc_support::{run_id, scenario_file, spawn, temp_dir, terminate, wait_exit, wait_until};
 use mcap::read::Options;
 use mcap::MessageStream;
 use shared::contract::ports::{create_node, Receiver};
@@ -451,6 +451,13 @@ fn a_signal_to_the_launcher_stops_everything_cleanly_with_the_signal_exit_code()
             dir.to_str().unwrap(),
             "--json",
         ]);
+        // The launcher cleans up this id's services before it writes the
+        // scenario: a witness that opened the state service before that
+        // would be left on a removed service.
+        let scenario = dir.join(&id).join("scenario.toml");
+        wait_until("the scenario file", Duration::from_secs(30), || {
+            scenario.exists()
+        });
         let names = ServiceNames::new(&id).unwrap();
         let node = create_node("signal-witness").unwrap();
         let state = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
