@@ -423,16 +423,13 @@ fn refuse_run_id_in_use(scenario: &Scenario) -> anyhow::Result<()> {
         )));
     }
     let prefix = format!("{}/{run_id}/", shared::contract::SERVICE_ROOT);
-    // No process of this run is alive: whatever of its services is stuck
-    // half-created (or half-removed) has no living creator, whatever its
-    // age. A living external plant may be creating its services right now:
-    // then only what is older than any creation takes.
-    let min_age = if live.is_empty() {
-        Duration::ZERO
-    } else {
-        stale::HALF_CREATED_MIN_AGE
-    };
-    match stale::remove_stuck_services(|name| name.starts_with(&prefix), min_age) {
+    // Whatever of this run's services is stuck half-created (or
+    // half-removed) and older than any creation takes has no living
+    // creator. Younger ones are waited for, whether or not a role of the
+    // run is alive: an external plant, or any process opening the run's
+    // services, may be creating one right now (removing its file then left
+    // it publishing on a service nobody else found).
+    match stale::remove_stuck_services_once_aged(|name| name.starts_with(&prefix)) {
         Ok(removed) if !removed.is_empty() => eprintln!(
             "note: removed {} half-created or half-removed service(s) of run '{run_id}' left by a process killed during start-up",
             removed.len()

@@ -29,10 +29,15 @@
 //! already waited 1 s, so a service found in one of them with its files
 //! older than [`HALF_CREATED_MIN_AGE`] has no living creator: its files are
 //! removed ([`remove_stuck_services`]) and the next open creates it
-//! afresh. A launcher that has checked that no process of its run is alive
-//! removes them at once, whatever their age. Only files whose recorded
-//! service name passes the caller's filter are touched, so one run never
-//! removes another's.
+//! afresh. A launcher at start-up waits for the stuck files of its run
+//! that are younger than that and then removes those still stuck
+//! ([`remove_stuck_services_once_aged`]): that no *role* of its run is
+//! alive does not mean that nobody is creating one of its services — an
+//! external plant started just before it, or any other process opening
+//! them, is in the same states for a few milliseconds, and removing its
+//! file then leaves it on a service nobody else finds. Only files whose
+//! recorded service name passes the caller's filter are touched, so one
+//! run never removes another's.
 //!
 //! [`live_roles`] answers the other start-up question — is this run id in
 //! use by a living process? — from iceoryx2's node registry, which is
@@ -90,8 +95,38 @@ pub fn remove_stuck_services(
     belongs: impl Fn(&str) -> bool,
     min_age: Duration,
 ) -> std::io::Result<Vec<String>> {
-    remove_service_files(belongs, min_age, true)
+    Ok(remove_service_files(belongs, min_age, true)?.removed)
 }
+
+/// Removes every stuck service whose name passes `belongs`, as
+/// [`remove_stuck_services`] with [`HALF_CREATED_MIN_AGE`], and waits for
+/// the stuck ones that are younger than that: a service that looks stuck
+/// may be a living process's being created right now (an external plant
+/// started before the launcher, a test's witness), and only its age tells
+/// the two apart. So it sweeps, sleeps until the youngest spared file is
+/// old enough, and sweeps again; a living creator has finished by then
+/// and its service is left alone. At most [`HALF_CREATED_MIN_AGE`] and a
+/// little more of waiting, and only when something of `belongs` is stuck.
+pub fn remove_stuck_services_once_aged(
+    belongs: impl Fn(&str) -> bool,
+) -> std::io::Result<Vec<String>> {
+    let mut removed = Vec::new();
+    // A second young file can only come from a creator that started after
+    // the first sweep; three sweeps bound the wait whatever happens.
+    for _ in 0..3 {
+        let sweep = remove_service_files(&belongs, HALF_CREATED_MIN_AGE, true)?;
+        removed.extend(sweep.removed);
+        match sweep.spared_for_age {
+            Some(wait) => std::thread::sleep(wait + SWEEP_MARGIN),
+            None => break,
+        }
+    }
+    Ok(removed)
+}
+
+/// Slack on top of the time until a spared file is old enough (file
+/// times and the sleep are not exact).
+const SWEEP_MARGIN: Duration = Duration::from_millis(20);
 
 /// Removes the static file of the service `name` whatever its state. For a
 /// service that iceoryx2 reports as "marked for destruction" for longer
@@ -99,7 +134,7 @@ pub fn remove_stuck_services(
 /// before it removed the file, which would otherwise block the name for
 /// good. At worst the dead service's shared-memory segment stays behind.
 pub fn remove_abandoned_service(name: &str) -> std::io::Result<Vec<String>> {
-    remove_service_files(|service| service == name, Duration::ZERO, false)
+    Ok(remove_service_files(|service| service == name, Duration::ZERO, false)?.removed)
 }
 
 /// The age of a file from its modification time (zero if in the future).
@@ -108,19 +143,37 @@ fn age_of(metadata: &std::fs::Metadata, now: SystemTime) -> Option<Duration> {
     Some(now.duration_since(modified).unwrap_or(Duration::ZERO))
 }
 
+/// What one pass over the static service files did.
+#[derive(Debug, Default)]
+struct Sweep {
+    /// The service names (or file paths, for nameless files) removed.
+    removed: Vec<String>,
+    /// Stuck files were spared only for being younger than the minimum
+    /// age: the time until the youngest of them is old enough.
+    spared_for_age: Option<Duration>,
+}
+
+impl Sweep {
+    /// Notes a stuck file spared for its `age` under `min_age`.
+    fn spare(&mut self, age: Duration, min_age: Duration) {
+        let wait = min_age.saturating_sub(age);
+        self.spared_for_age = Some(self.spared_for_age.map_or(wait, |w| w.max(wait)));
+    }
+}
+
 fn remove_service_files(
     belongs: impl Fn(&str) -> bool,
     min_age: Duration,
     only_stuck: bool,
-) -> std::io::Result<Vec<String>> {
+) -> std::io::Result<Sweep> {
     let (dir, suffix) = service_files();
     let entries = match std::fs::read_dir(&dir) {
         Ok(entries) => entries,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Sweep::default()),
         Err(e) => return Err(e),
     };
     let now = SystemTime::now();
-    let mut removed = Vec::new();
+    let mut sweep = Sweep::default();
     for entry in entries.flatten() {
         let path = entry.path();
         if !path.to_string_lossy().ends_with(&suffix) {
@@ -129,11 +182,11 @@ fn remove_service_files(
         let Ok(metadata) = entry.metadata() else {
             continue;
         };
-        let creating = metadata.permissions().mode() & 0o777 == CREATING_MODE;
-        let old_enough = age_of(&metadata, now).is_some_and(|age| age >= min_age);
-        if !(metadata.is_file() && old_enough) {
+        if !metadata.is_file() {
             continue;
         }
+        let creating = metadata.permissions().mode() & 0o777 == CREATING_MODE;
+        let age = age_of(&metadata, now).unwrap_or(Duration::ZERO);
         let Ok(content) = std::fs::read_to_string(&path) else {
             continue;
         };
@@ -145,9 +198,16 @@ fn remove_service_files(
             // asks — but only after the full age: an empty file of another
             // run may be a living creator's, whatever this run knows of its
             // own processes.
-            let aged = age_of(&metadata, now).is_some_and(|age| age >= HALF_CREATED_MIN_AGE);
-            if only_stuck && creating && aged && std::fs::remove_file(&path).is_ok() {
-                removed.push(format!("(a nameless half-created file {})", path.display()));
+            if !(only_stuck && creating) {
+                continue;
+            }
+            let min_age = min_age.max(HALF_CREATED_MIN_AGE);
+            if age < min_age {
+                sweep.spare(age, min_age);
+            } else if std::fs::remove_file(&path).is_ok() {
+                sweep
+                    .removed
+                    .push(format!("(a nameless half-created file {})", path.display()));
             }
             continue;
         };
@@ -168,8 +228,12 @@ fn remove_service_files(
                 // The creator or the last user died between the static
                 // file and the dynamic segment.
                 Some(Segment::Missing) => None,
-                Some(Segment::Uninitialised { path, age }) => {
-                    if age < min_age {
+                Some(Segment::Uninitialised {
+                    path,
+                    age: segment_age,
+                }) => {
+                    if segment_age < min_age {
+                        sweep.spare(segment_age, min_age);
                         continue;
                     }
                     Some(path)
@@ -184,14 +248,18 @@ fn remove_service_files(
                 }
             }
         };
+        if age < min_age {
+            sweep.spare(age, min_age);
+            continue;
+        }
         if let Some(segment) = segment {
             let _ = std::fs::remove_file(segment);
         }
         if std::fs::remove_file(&path).is_ok() {
-            removed.push(name.to_string());
+            sweep.removed.push(name.to_string());
         }
     }
-    Ok(removed)
+    Ok(sweep)
 }
 
 /// The unique service id recorded in a static service file (its
@@ -508,6 +576,60 @@ mod tests {
         std::fs::set_permissions(&in_use, std::fs::Permissions::from_mode(0o600)).unwrap();
         std::fs::remove_file(in_use).unwrap();
         std::fs::remove_file(in_use_segment).unwrap();
+    }
+
+    #[test]
+    fn a_young_service_being_created_is_waited_for_not_removed() {
+        // Two fresh static files "being created" of one run: one whose
+        // creator lives and finishes 200 ms later (finalised, a readable
+        // segment), one whose creator is gone. Removing at once, as the
+        // launcher did when no role of the run was alive, takes both and
+        // leaves the living creator on a service nobody else finds.
+        let (dir, suffix) = service_files();
+        std::fs::create_dir_all(&dir).unwrap();
+        let global = &Config::global_config().global;
+        let shm_prefix = global.prefix.to_string();
+        let dynamic_suffix = global.service.dynamic_config_storage_suffix.to_string();
+        let pid = std::process::id();
+        let run = format!("stale-young-{pid}");
+        let high = u64::MAX - 2000;
+        let write = |stem: &str| {
+            let path = dir.join(format!("iox2_staletest_{stem}_{pid}{suffix}"));
+            std::fs::write(
+                &path,
+                format!(
+                    "service_name = \"mmpc/{run}/{stem}\"\n[unique_service_id]\npayload_value = {pid}\nunique_value = {high}\n"
+                ),
+            )
+            .unwrap();
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(CREATING_MODE))
+                .unwrap();
+            path
+        };
+        let living = write("living");
+        let dead = write("dead");
+        let prefix = format!("mmpc/{run}/");
+        let segment = std::path::Path::new(SHARED_MEMORY_DIR).join(format!(
+            "{shm_prefix}staletest_{}{dynamic_suffix}",
+            (u128::from(high) << 64) | u128::from(pid)
+        ));
+        let creator = {
+            let (living, segment) = (living.clone(), segment.clone());
+            std::thread::spawn(move || {
+                std::thread::sleep(Duration::from_millis(200));
+                std::fs::write(&segment, b"").unwrap();
+                std::fs::set_permissions(&segment, std::fs::Permissions::from_mode(0o600)).unwrap();
+                std::fs::set_permissions(&living, std::fs::Permissions::from_mode(0o400)).unwrap();
+            })
+        };
+        let removed = remove_stuck_services_once_aged(|n| n.starts_with(&prefix)).unwrap();
+        creator.join().unwrap();
+        assert_eq!(removed, vec![format!("mmpc/{run}/dead")]);
+        assert!(living.exists(), "a living creator's service must stay");
+        assert!(!dead.exists(), "a stuck service goes once it is old enough");
+        std::fs::set_permissions(&living, std::fs::Permissions::from_mode(0o600)).unwrap();
+        std::fs::remove_file(living).unwrap();
+        std::fs::remove_file(segment).unwrap();
     }
 
     #[test]
