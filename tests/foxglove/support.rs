@@ -117,7 +117,7 @@ pub fn view_and_check(
     for ((name, _), facts) in recordings.iter().zip(&facts) {
         let shown = &report["recordings"][name];
         println!(
-            "{name}: {} .. {} ({}), {} topics, {} problems, plots settled: {} after {} reads, viewed in {} s",
+            "{name}: {} .. {} ({}), {} topics, {} problems, plots settled: {} after {} reads and {} reload(s) for a hole {}, viewed in {} s",
             shown["startTime"],
             shown["endTime"],
             shown["duration"],
@@ -125,6 +125,8 @@ pub fn view_and_check(
             shown["problems"]["badge"],
             shown["plotsSettled"],
             shown["plotReads"].as_array().map_or(0, Vec::len),
+            shown["plotHoles"].as_array().map_or(0, Vec::len),
+            shown["plotHoles"],
             shown["viewSeconds"]
         );
         failures.extend(check_recording(name, shown, facts, layout));

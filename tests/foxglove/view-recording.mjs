@@ -16,6 +16,16 @@
 // is (with plotsSettled: false), so a sample that is really missing is
 // still reported missing, only later.
 //
+// Foxglove 1.48 can also leave a hole in the block data for good when the
+// imported layout changes its subscriptions while the blocks load: every
+// series of some topics then shows a gap (one NaN separator, a few points
+// missing; 1 run in 4 of the double integrator's, the same file complete
+// in each of 3 views after). Plots that stay incomplete, identical and not
+// loading for STUCK_READS reads are therefore read again after a reload
+// of the page (the imported layout stays current, so the file then loads
+// with the layout's subscriptions from the start), at most MAX_RELOADS
+// times; the report keeps what each earlier view showed (plotHoles).
+//
 // Prints one JSON object: { viewer, recordings: { NAME: report } }. Each
 // report holds the Data source sidebar (current source, start / end time and
 // duration as shown and in ms, the problems, every topic with its schema and
@@ -38,6 +48,10 @@ const VIEWPORT = { width: 1600, height: 1000 };
 const MID_RUN = 0.45;
 // How long the plots may take to settle (see the top of the file).
 const PLOT_SETTLE_MS = 90_000;
+// Identical incomplete reads (1 s apart, not loading) that mean a hole.
+const STUCK_READS = 10;
+// Reloads of the page for plots with a hole (see the top of the file).
+const MAX_RELOADS = 2;
 
 const T0 = Date.now();
 /// Progress on stderr (stdout carries the JSON report).
@@ -189,7 +203,16 @@ class Viewer {
         els.map((e) => e.dataset.testid.replace("panel-mouseenter-container ", "")));
 
       // Plots: read until they have settled (see the top of the file).
-      Object.assign(report, await readSettledPlots(page, this.stateSeries, this.expectStates[name]));
+      report.plotHoles = [];
+      for (;;) {
+        Object.assign(report, await readSettledPlots(page, this.stateSeries, this.expectStates[name]));
+        if (!report.plotsStuck || report.plotHoles.length >= MAX_RELOADS) break;
+        report.plotHoles.push(pointCounts(report.plots));
+        progress(`${name}: the plots kept a hole (${JSON.stringify(report.plotHoles.at(-1))}): reloading the page`);
+        await shot("plot-hole");
+        await page.reload({ timeout: 120_000 });
+        await page.waitForSelector('[data-testid^="panel-mouseenter-container Plot!"]', { timeout: 120_000 });
+      }
       progress(`${name}: layout imported, plots read ${report.plotReads.length} times, settled: ${report.plotsSettled}`);
       await shot("layout-imported");
       report.threeDErrorsAtOpen = await readThreeDErrors(page);
@@ -279,14 +302,23 @@ async function timelineLoading(page) {
   return page.evaluate(() => document.querySelector('[class*="ProgressPlot-loadingIndicator"]') !== null);
 }
 
+/// `{ panel: { label: [points, finite] } }` of a plots read.
+function pointCounts(plots) {
+  return Object.fromEntries(plots.map((p) => [p.panel,
+    Object.fromEntries(Object.entries(p.series).map(([label, s]) => [label, [s.points, s.finite]]))]));
+}
+
 /// Reads the plots until they have settled (see the top of the file) or
-/// PLOT_SETTLE_MS pass. Returns { plots, plotsSettled, plotReads }, where
-/// plotReads is the history: ms since the first read and the points of each
-/// state series, so a report shows how the data came in.
+/// PLOT_SETTLE_MS pass. Returns { plots, plotsSettled, plotsStuck,
+/// plotReads }, where plotReads is the history: ms since the first read
+/// and the points of each state series, so a report shows how the data
+/// came in; plotsStuck: the reads stayed incomplete, identical and not
+/// loading for STUCK_READS reads (a hole: see the top of the file).
 async function readSettledPlots(page, stateSeries, expectedStates) {
   const started = Date.now();
   const reads = [];
   let previous;
+  let unchanged = 0;
   for (;;) {
     const loading = await timelineLoading(page);
     const plots = await readPlots(page);
@@ -303,8 +335,10 @@ async function readSettledPlots(page, stateSeries, expectedStates) {
       ? statePoints.length > 0 || stateSeries.size === 0
       : statePoints.length === 2 * stateSeries.size && statePoints.every((n) => n === expectedStates);
     const settled = !loading && hasData && complete && key === previous;
-    if (settled || Date.now() - started > PLOT_SETTLE_MS) {
-      return { plots, plotsSettled: settled, plotReads: reads };
+    unchanged = !loading && key === previous ? unchanged + 1 : 0;
+    const stuck = !settled && unchanged >= STUCK_READS;
+    if (settled || stuck || Date.now() - started > PLOT_SETTLE_MS) {
+      return { plots, plotsSettled: settled, plotsStuck: stuck, plotReads: reads };
     }
     previous = key;
     await sleep(1000);
