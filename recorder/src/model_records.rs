@@ -3,15 +3,16 @@
 //! `/plant/ground_truth.d`, `/plant/ground_truth.u_applied`): the same
 //! messages as [`crate::records`] writes for the unicycle, with the same
 //! rules for non-finite and absent numbers, and without the unicycle's
-//! `radius`.
+//! `radius`. Commands and ground truth go through the writers the unicycle
+//! uses ([`crate::records`]), with this model's field names.
 //!
 //! Every key is built once, when the encoder is made; a sample serialises
 //! into the caller's reused buffer without allocating.
 
 use crate::model::RecordingModel;
 use crate::records::{
-    check_command, check_dim, check_finite, check_ground_truth, diagnostics_fields, finite,
-    number_status, write, CheckedCommand, CheckedTruth, DecodeError, NonFinite, Numbers,
+    check_dim, check_finite, diagnostics_fields, number_status, write, write_command,
+    write_ground_truth, write_map, DecodeError, OptionalField,
 };
 use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;
@@ -19,53 +20,14 @@ use shared::contract::{
     state_flags, Command, Diagnostics, GroundTruth, StateSample, STATE_CAPACITY,
 };
 
-/// A component field that may be non-finite or absent: its name and the
-/// name of its status field.
-#[derive(Debug, Clone)]
-struct Optional {
-    field: String,
-    status: String,
-}
-
-impl Optional {
-    fn new(field: String) -> Self {
-        let status = format!("{field}_status");
-        Self { field, status }
-    }
-
-    fn put<M: SerializeMap>(&self, map: &mut M, value: Option<f64>) -> Result<(), M::Error> {
-        put_optional(map, &self.field, &self.status, value)
-    }
-}
-
 /// Serialises a described model's samples.
 #[derive(Debug, Clone)]
 pub struct ModelRecords {
     model: String,
     state: Vec<&'static str>,
-    control: Vec<Optional>,
-    disturbance: Vec<Optional>,
-    applied: Vec<Optional>,
-}
-
-/// Writes `out` with one serde map; these maps cannot fail to serialise
-/// (string keys, numbers, no I/O), so an error leaves `null` as
-/// [`write`] does.
-fn write_map(
-    out: &mut Vec<u8>,
-    body: impl FnOnce(
-        &mut serde_json::ser::Compound<'_, &mut Vec<u8>, serde_json::ser::CompactFormatter>,
-    ) -> serde_json::Result<()>,
-) {
-    out.clear();
-    let mut serializer = serde_json::Serializer::new(&mut *out);
-    let written = serializer
-        .serialize_map(None)
-        .and_then(|mut map| body(&mut map).and_then(|()| SerializeMap::end(map)));
-    if written.is_err() {
-        out.clear();
-        out.extend_from_slice(b"null");
-    }
+    control: Vec<OptionalField>,
+    disturbance: Vec<OptionalField>,
+    applied: Vec<OptionalField>,
 }
 
 impl ModelRecords {
@@ -77,17 +39,17 @@ impl ModelRecords {
             control: model
                 .control
                 .iter()
-                .map(|c| Optional::new(c.name.to_string()))
+                .map(|c| OptionalField::named(c.name.to_string()))
                 .collect(),
             disturbance: model
                 .disturbance
                 .iter()
-                .map(|c| Optional::new(c.name.to_string()))
+                .map(|c| OptionalField::named(c.name.to_string()))
                 .collect(),
             applied: model
                 .control
                 .iter()
-                .map(|c| Optional::new(format!("{}_applied", c.name)))
+                .map(|c| OptionalField::named(format!("{}_applied", c.name)))
                 .collect(),
         }
     }
@@ -159,26 +121,7 @@ impl ModelRecords {
         answered_time_s: Option<f64>,
         out: &mut Vec<u8>,
     ) -> Result<(), DecodeError> {
-        let CheckedCommand {
-            control,
-            compute_time_ms,
-            status,
-            reason,
-        } = check_command(command)?;
-        write_map(out, |map| {
-            map.serialize_entry("command_sequence", &command.command_sequence)?;
-            map.serialize_entry("answers_sequence", &command.answers_sequence)?;
-            put_optional(map, "t", "t_status", answered_time_s)?;
-            for (i, field) in self.control.iter().enumerate() {
-                field.put(map, control.get(i).copied())?;
-            }
-            map.serialize_entry("control", &Numbers(control))?;
-            map.serialize_entry("control_nonfinite", &NonFinite(control))?;
-            map.serialize_entry("status", status)?;
-            map.serialize_entry("reason", reason)?;
-            map.serialize_entry("compute_time_ms", &compute_time_ms)
-        });
-        Ok(())
+        write_command(command, answered_time_s, &self.control, out)
     }
 
     /// Serialises a ground-truth record into `out`.
@@ -187,28 +130,7 @@ impl ModelRecords {
         truth: &GroundTruth,
         out: &mut Vec<u8>,
     ) -> Result<(), DecodeError> {
-        let CheckedTruth {
-            t,
-            disturbance,
-            control,
-            running_cost,
-        } = check_ground_truth(truth)?;
-        write_map(out, |map| {
-            map.serialize_entry("sequence", &truth.sequence)?;
-            map.serialize_entry("t", &t)?;
-            for (i, field) in self.disturbance.iter().enumerate() {
-                field.put(map, disturbance.get(i).copied())?;
-            }
-            map.serialize_entry("disturbance", &Numbers(disturbance))?;
-            map.serialize_entry("disturbance_nonfinite", &NonFinite(disturbance))?;
-            for (i, field) in self.applied.iter().enumerate() {
-                field.put(map, control.get(i).copied())?;
-            }
-            map.serialize_entry("control_applied", &Numbers(control))?;
-            map.serialize_entry("control_applied_nonfinite", &NonFinite(control))?;
-            map.serialize_entry("running_cost", &running_cost)
-        });
-        Ok(())
+        write_ground_truth(truth, &self.disturbance, &self.applied, out)
     }
 
     /// Serialises diagnostics into `out`; the predicted states are objects
@@ -229,20 +151,6 @@ impl ModelRecords {
         write(&json, out);
         Ok(())
     }
-}
-
-/// `field` (only when finite) and `status`, as for every number that may
-/// be non-finite or absent.
-fn put_optional<M: SerializeMap>(
-    map: &mut M,
-    field: &str,
-    status: &str,
-    value: Option<f64>,
-) -> Result<(), M::Error> {
-    if let Some(v) = finite(value) {
-        map.serialize_entry(field, &v)?;
-    }
-    map.serialize_entry(status, number_status(value))
 }
 
 /// The predicted states as objects of the state's component names (a

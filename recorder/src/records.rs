@@ -24,12 +24,14 @@
 //! Λ is one flat array with its dimensions (`lambda_intervals`,
 //! `lambda_rows`, `lambda_row_len`).
 
+use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 use shared::contract::{
     command_status, state_flags, Command, Diagnostics, Event, EventLevel, EventSource, GroundTruth,
     StateSample, CONTROL_CAPACITY, DISTURBANCE_CAPACITY, LAMBDA_CAPACITY, PREDICTION_CAPACITY,
     STATE_CAPACITY,
 };
+use std::borrow::Cow;
 use thiserror::Error;
 
 /// State dimension of the unicycle, `[x, y, θ]`.
@@ -119,6 +121,71 @@ pub fn status_value(status: &str) -> Option<f64> {
 /// A scalar that may be non-finite or absent: the finite value, if any.
 pub(crate) fn finite(value: Option<f64>) -> Option<f64> {
     value.filter(|v| v.is_finite())
+}
+
+/// A number field that may be non-finite or absent and the name of its
+/// status field (`u1` and `u1_status`): the field is written only when
+/// finite, the status always.
+#[derive(Debug, Clone)]
+pub(crate) struct OptionalField {
+    field: Cow<'static, str>,
+    status: Cow<'static, str>,
+}
+
+impl OptionalField {
+    /// `field` and `{field}_status`.
+    pub(crate) fn named(field: String) -> Self {
+        let status = format!("{field}_status");
+        Self {
+            field: Cow::Owned(field),
+            status: Cow::Owned(status),
+        }
+    }
+
+    const fn fixed(field: &'static str, status: &'static str) -> Self {
+        Self {
+            field: Cow::Borrowed(field),
+            status: Cow::Borrowed(status),
+        }
+    }
+
+    fn put<M: SerializeMap>(&self, map: &mut M, value: Option<f64>) -> Result<(), M::Error> {
+        put_optional(map, &self.field, &self.status, value)
+    }
+}
+
+/// `field` (only when finite) and `status`, as for every number that may
+/// be non-finite or absent.
+fn put_optional<M: SerializeMap>(
+    map: &mut M,
+    field: &str,
+    status: &str,
+    value: Option<f64>,
+) -> Result<(), M::Error> {
+    if let Some(v) = finite(value) {
+        map.serialize_entry(field, &v)?;
+    }
+    map.serialize_entry(status, number_status(value))
+}
+
+/// Writes `out` with one serde map, replacing its contents; these maps
+/// cannot fail to serialise (string keys, numbers, no I/O), so an error
+/// leaves `null` as [`write`] does.
+pub(crate) fn write_map(
+    out: &mut Vec<u8>,
+    body: impl FnOnce(
+        &mut serde_json::ser::Compound<'_, &mut Vec<u8>, serde_json::ser::CompactFormatter>,
+    ) -> serde_json::Result<()>,
+) {
+    out.clear();
+    let mut serializer = serde_json::Serializer::new(&mut *out);
+    let written = serializer
+        .serialize_map(None)
+        .and_then(|mut map| body(&mut map).and_then(|()| SerializeMap::end(map)));
+    if written.is_err() {
+        out.clear();
+        out.extend_from_slice(b"null");
+    }
 }
 
 /// A number array written with its non-finite items as `0`.
@@ -222,26 +289,11 @@ pub fn state_json(sample: &StateSample, out: &mut Vec<u8>) -> Result<[f64; 3], D
     Ok([x, y, theta])
 }
 
-/// `/controller/command`.
-#[derive(Serialize)]
-struct CommandJson<'a> {
-    command_sequence: u64,
-    answers_sequence: u64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    t: Option<f64>,
-    t_status: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    u1: Option<f64>,
-    u1_status: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    u2: Option<f64>,
-    u2_status: &'static str,
-    control: Numbers<'a>,
-    control_nonfinite: NonFinite<'a>,
-    status: &'static str,
-    reason: &'static str,
-    compute_time_ms: f64,
-}
+/// The unicycle's control fields of `/controller/command`.
+const UNICYCLE_CONTROL: [OptionalField; 2] = [
+    OptionalField::fixed("u1", "u1_status"),
+    OptionalField::fixed("u2", "u2_status"),
+];
 
 /// Serialises a command into `out`; `answered_time_s` is `t_k` of the
 /// answered sample if the recorder saw it.
@@ -250,34 +302,43 @@ pub fn command_json(
     answered_time_s: Option<f64>,
     out: &mut Vec<u8>,
 ) -> Result<(), DecodeError> {
+    write_command(command, answered_time_s, &UNICYCLE_CONTROL, out)
+}
+
+/// `/controller/command` of any model, its control components written as
+/// `control_fields` (one per component; a component the command lacks is
+/// `absent`), after the common fields `command_sequence`,
+/// `answers_sequence` and `t`.
+pub(crate) fn write_command(
+    command: &Command,
+    answered_time_s: Option<f64>,
+    control_fields: &[OptionalField],
+    out: &mut Vec<u8>,
+) -> Result<(), DecodeError> {
     let CheckedCommand {
         control,
         compute_time_ms,
         status,
         reason,
     } = check_command(command)?;
-    let (u1, u2) = (control.first().copied(), control.get(1).copied());
-    let json = CommandJson {
-        command_sequence: command.command_sequence,
-        answers_sequence: command.answers_sequence,
-        t: finite(answered_time_s),
-        t_status: number_status(answered_time_s),
-        u1: finite(u1),
-        u1_status: number_status(u1),
-        u2: finite(u2),
-        u2_status: number_status(u2),
-        control: Numbers(control),
-        control_nonfinite: NonFinite(control),
-        status,
-        reason,
-        compute_time_ms,
-    };
-    write(&json, out);
+    write_map(out, |map| {
+        map.serialize_entry("command_sequence", &command.command_sequence)?;
+        map.serialize_entry("answers_sequence", &command.answers_sequence)?;
+        put_optional(map, "t", "t_status", answered_time_s)?;
+        for (i, field) in control_fields.iter().enumerate() {
+            field.put(map, control.get(i).copied())?;
+        }
+        map.serialize_entry("control", &Numbers(control))?;
+        map.serialize_entry("control_nonfinite", &NonFinite(control))?;
+        map.serialize_entry("status", status)?;
+        map.serialize_entry("reason", reason)?;
+        map.serialize_entry("compute_time_ms", &compute_time_ms)
+    });
     Ok(())
 }
 
 /// A command's fields as every recording writes them, checked.
-pub(crate) struct CheckedCommand<'a> {
+struct CheckedCommand<'a> {
     /// The control (at most [`CONTROL_CAPACITY`] components).
     pub control: &'a [f64],
     /// The controller's compute time, ms (finite).
@@ -289,9 +350,8 @@ pub(crate) struct CheckedCommand<'a> {
 }
 
 /// Checks a command's dimension and compute time, and names its status and
-/// reason: the checks of the unicycle's and of a described model's
-/// `/controller/command` alike.
-pub(crate) fn check_command(command: &Command) -> Result<CheckedCommand<'_>, DecodeError> {
+/// reason.
+fn check_command(command: &Command) -> Result<CheckedCommand<'_>, DecodeError> {
     check_dim("control_dim", command.control_dim, CONTROL_CAPACITY)?;
     let control = command.control();
     let compute_time_ms = check_finite("compute_time_us", command.compute_time_us)? / 1e3;
@@ -491,58 +551,55 @@ pub(crate) fn diagnostics_fields<'a, P: Serialize, Q: Serialize>(
     })
 }
 
-/// `/plant/ground_truth`.
-#[derive(Serialize)]
-struct GroundTruthJson<'a> {
-    sequence: u64,
-    t: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    d: Option<f64>,
-    d_status: &'static str,
-    disturbance: Numbers<'a>,
-    disturbance_nonfinite: NonFinite<'a>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    u1_applied: Option<f64>,
-    u1_applied_status: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    u2_applied: Option<f64>,
-    u2_applied_status: &'static str,
-    control_applied: Numbers<'a>,
-    control_applied_nonfinite: NonFinite<'a>,
-    running_cost: f64,
-}
+/// The unicycle's disturbance fields of `/plant/ground_truth`.
+const UNICYCLE_DISTURBANCE: [OptionalField; 1] = [OptionalField::fixed("d", "d_status")];
+
+/// The unicycle's applied-control fields of `/plant/ground_truth`.
+const UNICYCLE_APPLIED: [OptionalField; 2] = [
+    OptionalField::fixed("u1_applied", "u1_applied_status"),
+    OptionalField::fixed("u2_applied", "u2_applied_status"),
+];
 
 /// Serialises a ground-truth record into `out`.
 pub fn ground_truth_json(truth: &GroundTruth, out: &mut Vec<u8>) -> Result<(), DecodeError> {
+    write_ground_truth(truth, &UNICYCLE_DISTURBANCE, &UNICYCLE_APPLIED, out)
+}
+
+/// `/plant/ground_truth` of any model, its disturbance and applied control
+/// components written as `disturbance_fields` and `applied_fields` (one
+/// per component; a component the record lacks is `absent`).
+pub(crate) fn write_ground_truth(
+    truth: &GroundTruth,
+    disturbance_fields: &[OptionalField],
+    applied_fields: &[OptionalField],
+    out: &mut Vec<u8>,
+) -> Result<(), DecodeError> {
     let CheckedTruth {
         t,
         disturbance,
         control,
         running_cost,
     } = check_ground_truth(truth)?;
-    let d = disturbance.first().copied();
-    let (u1, u2) = (control.first().copied(), control.get(1).copied());
-    let json = GroundTruthJson {
-        sequence: truth.sequence,
-        t,
-        d: finite(d),
-        d_status: number_status(d),
-        disturbance: Numbers(disturbance),
-        disturbance_nonfinite: NonFinite(disturbance),
-        u1_applied: finite(u1),
-        u1_applied_status: number_status(u1),
-        u2_applied: finite(u2),
-        u2_applied_status: number_status(u2),
-        control_applied: Numbers(control),
-        control_applied_nonfinite: NonFinite(control),
-        running_cost,
-    };
-    write(&json, out);
+    write_map(out, |map| {
+        map.serialize_entry("sequence", &truth.sequence)?;
+        map.serialize_entry("t", &t)?;
+        for (i, field) in disturbance_fields.iter().enumerate() {
+            field.put(map, disturbance.get(i).copied())?;
+        }
+        map.serialize_entry("disturbance", &Numbers(disturbance))?;
+        map.serialize_entry("disturbance_nonfinite", &NonFinite(disturbance))?;
+        for (i, field) in applied_fields.iter().enumerate() {
+            field.put(map, control.get(i).copied())?;
+        }
+        map.serialize_entry("control_applied", &Numbers(control))?;
+        map.serialize_entry("control_applied_nonfinite", &NonFinite(control))?;
+        map.serialize_entry("running_cost", &running_cost)
+    });
     Ok(())
 }
 
 /// A ground-truth record's fields as every recording writes them, checked.
-pub(crate) struct CheckedTruth<'a> {
+struct CheckedTruth<'a> {
     /// `t_k`, seconds (finite).
     pub t: f64,
     /// The disturbance (at most [`DISTURBANCE_CAPACITY`] components).
@@ -553,10 +610,8 @@ pub(crate) struct CheckedTruth<'a> {
     pub running_cost: f64,
 }
 
-/// Checks a ground-truth record's dimensions, time and running cost: the
-/// checks of the unicycle's and of a described model's
-/// `/plant/ground_truth` alike.
-pub(crate) fn check_ground_truth(truth: &GroundTruth) -> Result<CheckedTruth<'_>, DecodeError> {
+/// Checks a ground-truth record's dimensions, time and running cost.
+fn check_ground_truth(truth: &GroundTruth) -> Result<CheckedTruth<'_>, DecodeError> {
     check_dim(
         "disturbance_dim",
         truth.disturbance_dim,
