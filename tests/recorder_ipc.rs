@@ -93,8 +93,14 @@ fn spawn_recorder(run_id: &str, output: &Path, flush_interval_s: f64) -> Child {
 
 /// Waits (sleeping, up to 20 s) until the recorder subscribed to `sender`.
 fn wait_for_subscriber(sender: &Sender<StateSample>, recorder: &mut Child) {
+    wait_until_subscribed(recorder, || sender.subscriber_count() > 0);
+}
+
+/// Waits (sleeping, up to 20 s) until `subscribed` holds, failing at once
+/// if the recorder exits first.
+fn wait_until_subscribed(recorder: &mut Child, subscribed: impl Fn() -> bool) {
     let start = Instant::now();
-    while sender.subscriber_count() == 0 {
+    while !subscribed() {
         assert!(
             recorder.try_wait().expect("poll").is_none(),
             "recorder exited early"
@@ -173,22 +179,12 @@ fn a_three_process_run_is_recorded_exactly_once_in_order_and_validates() {
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn recorder");
-    let start = Instant::now();
-    while port_counts::<StateSample>(&node, &names.state, &STATE_QOS)
-        .expect("counts")
-        .0
-        == 0
-    {
-        assert!(
-            recorder.try_wait().expect("poll").is_none(),
-            "recorder exited early"
-        );
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "recorder never subscribed"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until_subscribed(&mut recorder, || {
+        port_counts::<StateSample>(&node, &names.state, &STATE_QOS)
+            .expect("counts")
+            .0
+            > 0
+    });
     let mut controller = spawn_role("controller", &id, &scenario);
     let mut plant = spawn_role("plant", &id, &scenario);
     let plant_exit = wait_with_limit(&mut plant, Duration::from_secs(60));
