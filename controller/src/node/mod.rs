@@ -522,38 +522,72 @@ mod tests {
             .collect()
     }
 
+    /// A controller of run `run` watching its peers: its own node, its
+    /// liveness checks, what it keeps from them, and the events it
+    /// published (after a first listing, before any plant exists).
+    struct Watch {
+        _me: IpcNode,
+        liveness: Liveness,
+        peers: PeerState,
+        events: Vec<Event>,
+    }
+
+    impl Watch {
+        fn new(run: &str) -> Self {
+            let me = create_run_node(run, "controller").unwrap();
+            let mut watch = Self {
+                liveness: Liveness::new(&me, run),
+                _me: me,
+                peers: PeerState::default(),
+                events: Vec::new(),
+            };
+            watch.check();
+            watch
+        }
+
+        /// A listing now, as the loop's peer check.
+        fn check(&mut self) {
+            let events = &mut self.events;
+            check_peers(&mut self.liveness, &mut self.peers, true, &mut |e| {
+                events.push(e)
+            });
+        }
+
+        /// A backwards sample: is the plant's restart confirmed?
+        fn confirm_restart(&mut self) -> bool {
+            let events = &mut self.events;
+            confirm_restart(&mut self.liveness, &mut self.peers, &mut |e| events.push(e))
+        }
+
+        fn codes(&self, code: EventCode) -> Vec<&Event> {
+            codes(&self.events, code)
+        }
+    }
+
     /// The killed plant's node can vanish between two listings (another
     /// process removes the dead node first): the restart must still report
     /// it gone, with the pid of its handshake report.
     #[test]
     fn a_plant_no_listing_showed_gets_its_peer_gone_at_the_restart() {
         let run = format!("controller-restart-{}", std::process::id());
-        let me = create_run_node(&run, "controller").unwrap();
-        let mut liveness = Liveness::new(&me, &run);
-        let mut peers = PeerState::default();
-        let mut events = Vec::new();
-        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        let mut watch = Watch::new(&run);
         // The first plant reports (an invented pid: both plants of this
         // test live in this process), runs and is gone before any listing.
         let first = create_run_node(&run, "plant").unwrap();
-        peers.plants.seen(4_000_001);
+        watch.peers.plants.seen(4_000_001);
         drop(first);
         let restarted = create_run_node(&run, "plant").unwrap();
-        peers.plants.seen(std::process::id());
-        assert!(confirm_restart(&mut liveness, &mut peers, &mut |e| {
-            events.push(e)
-        }));
-        assert_eq!(codes(&events, EventCode::PeerAppeared).len(), 1);
-        let gone = codes(&events, EventCode::PeerGone);
-        assert_eq!(gone.len(), 1, "{events:?}");
+        watch.peers.plants.seen(std::process::id());
+        assert!(watch.confirm_restart());
+        assert_eq!(watch.codes(EventCode::PeerAppeared).len(), 1);
+        let gone = watch.codes(EventCode::PeerGone);
+        assert_eq!(gone.len(), 1, "{:?}", watch.events);
         assert!(gone[0].text().contains("pid 4000001"), "{}", gone[0].text());
         // The restarted plant is not reported gone while it lives, and a
         // backwards sample without a new plant node confirms nothing.
-        events.clear();
-        assert!(!confirm_restart(&mut liveness, &mut peers, &mut |e| {
-            events.push(e)
-        }));
-        assert!(events.is_empty(), "{events:?}");
+        watch.events.clear();
+        assert!(!watch.confirm_restart());
+        assert!(watch.events.is_empty(), "{:?}", watch.events);
         drop(restarted);
     }
 
@@ -561,20 +595,19 @@ mod tests {
     #[test]
     fn a_plant_seen_leaving_is_not_reported_twice() {
         let run = format!("controller-restart-seen-{}", std::process::id());
-        let me = create_run_node(&run, "controller").unwrap();
-        let mut liveness = Liveness::new(&me, &run);
-        let mut peers = PeerState::default();
-        let mut events = Vec::new();
-        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        let mut watch = Watch::new(&run);
         let first = create_run_node(&run, "plant").unwrap();
-        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        watch.check();
         drop(first);
-        check_peers(&mut liveness, &mut peers, true, &mut |e| events.push(e));
+        watch.check();
         let _restarted = create_run_node(&run, "plant").unwrap();
-        assert!(confirm_restart(&mut liveness, &mut peers, &mut |e| {
-            events.push(e)
-        }));
-        assert_eq!(codes(&events, EventCode::PeerGone).len(), 1, "{events:?}");
-        assert_eq!(codes(&events, EventCode::PeerAppeared).len(), 2);
+        assert!(watch.confirm_restart());
+        assert_eq!(
+            watch.codes(EventCode::PeerGone).len(),
+            1,
+            "{:?}",
+            watch.events
+        );
+        assert_eq!(watch.codes(EventCode::PeerAppeared).len(), 2);
     }
 }
