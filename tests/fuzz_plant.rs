@@ -23,7 +23,7 @@ use ipc_support::fuzz::{
 };
 use ipc_support::*;
 use plant::simulator::Simulator;
-use shared::contract::ports::{create_node, Receiver, Sender};
+use shared::contract::ports::{create_node, IpcNode, Receiver, Sender};
 use shared::contract::{
     state_flags, Command, Event, EventCode, EventSource, GroundTruth, ServiceNames, StateSample,
     COMMAND_QOS, EVENTS_QOS, GROUND_TRUTH_QOS, STATE_QOS,
@@ -132,6 +132,49 @@ fn is_command_or_stale_event(event: &Event) -> bool {
             && event.code == EventCode::CommandStale as u32)
 }
 
+/// The ports of the foreign controller this test plays on run `id`.
+struct ForeignController {
+    _node: IpcNode,
+    states: Receiver<StateSample>,
+    truths: Receiver<GroundTruth>,
+    events: Receiver<Event>,
+    commands: Sender<Command>,
+}
+
+impl ForeignController {
+    fn open(id: &str) -> Self {
+        let names = ServiceNames::new(id).unwrap();
+        let node = create_node("fuzz-controller").unwrap();
+        Self {
+            states: Receiver::open(&node, &names.state, &STATE_QOS).unwrap(),
+            truths: Receiver::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS).unwrap(),
+            events: Receiver::open(&node, &names.events, &EVENTS_QOS).unwrap(),
+            commands: Sender::open(&node, &names.command, &COMMAND_QOS).unwrap(),
+            _node: node,
+        }
+    }
+}
+
+/// The plant of run `id` on `scenario`, with the `extra` flags.
+fn spawn_plant(id: &str, scenario: &std::path::Path, extra: &[&str]) -> KillOnDrop {
+    let scenario = scenario.to_str().unwrap();
+    let mut args = vec!["plant", "--run-id", id, "--scenario", scenario];
+    args.extend_from_slice(extra);
+    KillOnDrop(spawn(&args))
+}
+
+/// Asserts the plant survived the fuzzing, then stops it with SIGTERM: it
+/// must exit as a run that ended (0, 3 or 4), not with a failure.
+fn stop_running_plant(plant: &mut KillOnDrop) {
+    assert!(
+        plant.try_wait().unwrap().is_none(),
+        "the plant must keep running"
+    );
+    terminate(plant);
+    let code = wait_exit(plant, WAIT);
+    assert!(matches!(code, 0 | 3 | 4), "plant exit code {code}");
+}
+
 fn plant_stats(path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap()
@@ -157,29 +200,19 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
     let mut oracle = Simulator::new(model, DisturbanceSpec::None, x0);
     let stats_path = dir.join("plant-stats.json");
 
-    let names = ServiceNames::new(&id).unwrap();
-    let node = create_node("fuzz-controller").unwrap();
-    let states = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let truths =
-        Receiver::<GroundTruth>::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS).unwrap();
-    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
-    let commands = Sender::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
-    let mut plant = KillOnDrop(spawn(&[
-        "plant",
-        "--run-id",
+    let ports = ForeignController::open(&id);
+    let mut plant = spawn_plant(
         &id,
-        "--scenario",
-        scenario_path.to_str().unwrap(),
-        "--stats",
-        stats_path.to_str().unwrap(),
-    ]));
+        &scenario_path,
+        &["--stats", stats_path.to_str().unwrap()],
+    );
 
     let mut rng = Rng::new(seed);
     let mut tally = Tally::default();
     let (mut ignored, mut rejected, mut stops) = (0u64, 0u64, 0u64);
     let mut previous: Option<Command> = None;
     let mut expected_flags = 0;
-    let mut sample = next(&states, WAIT).expect("no first sample");
+    let mut sample = next(&ports.states, WAIT).expect("no first sample");
     for _ in 0..cases {
         let k = sample.sequence;
         assert_eq!(k, oracle.interval(), "{sample:?}");
@@ -211,12 +244,12 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
             tally.add(noise.0);
             ignored += 1;
             noise_sent += 1;
-            commands.send(noise.1).unwrap();
+            ports.commands.send(noise.1).unwrap();
         }
         let kind = rng.pick(KINDS);
         let case = case(&mut rng, kind, k);
         tally.add(case.kind);
-        commands.send(case.command).unwrap();
+        ports.commands.send(case.command).unwrap();
         previous = Some(case.command);
 
         // The plant reads the noise first: one `command_stale` event each,
@@ -226,7 +259,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
             _ => None,
         };
         let reported = collect_events(
-            &events,
+            &ports.events,
             noise_sent + usize::from(rejected_code.is_some()),
             is_command_or_stale_event,
             WAIT,
@@ -261,14 +294,14 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
         };
         let before = *oracle.state();
         let record = oracle.advance(&u);
-        let truth = next(&truths, WAIT).expect("no ground truth");
+        let truth = next(&ports.truths, WAIT).expect("no ground truth");
         assert_eq!(truth.sequence, k);
         assert_eq!(
             truth.control_applied(),
             record.control.as_slice(),
             "{case:?}"
         );
-        sample = next(&states, WAIT).expect("no sample");
+        sample = next(&ports.states, WAIT).expect("no sample");
         if case.expect.is_err() {
             assert_eq!(
                 truth.control_applied(),
@@ -284,13 +317,7 @@ fn lockstep_plant_rejects_bad_commands_and_holds_zero() {
             );
         }
     }
-    assert!(
-        plant.try_wait().unwrap().is_none(),
-        "the plant must keep running"
-    );
-    terminate(&plant);
-    let code = wait_exit(&mut plant, WAIT);
-    assert!(matches!(code, 0 | 3 | 4), "plant exit code {code}");
+    stop_running_plant(&mut plant);
     let stats = plant_stats(&stats_path);
     assert_eq!(stats["rejected_commands"], rejected, "{stats}");
     assert_eq!(stats["stale_commands"], ignored, "{stats}");
@@ -315,20 +342,8 @@ fn realtime_plant_never_applies_a_rejected_command() {
         &dir,
         "mode = \"realtime\"\nx0 = [0.5, 0.0, 1.0]\nt_max = 10000.0\ndelta = 0.005\ndisturbance = \"none\"\n",
     );
-    let names = ServiceNames::new(&id).unwrap();
-    let node = create_node("fuzz-controller").unwrap();
-    let states = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
-    let truths =
-        Receiver::<GroundTruth>::open(&node, &names.ground_truth, &GROUND_TRUTH_QOS).unwrap();
-    let events = Receiver::<Event>::open(&node, &names.events, &EVENTS_QOS).unwrap();
-    let commands = Sender::<Command>::open(&node, &names.command, &COMMAND_QOS).unwrap();
-    let mut plant = KillOnDrop(spawn(&[
-        "plant",
-        "--run-id",
-        &id,
-        "--scenario",
-        scenario_path.to_str().unwrap(),
-    ]));
+    let ports = ForeignController::open(&id);
+    let mut plant = spawn_plant(&id, &scenario_path, &[]);
     let mut rng = Rng::new(seed ^ 0x5EED);
     let mut valid: Vec<(u64, UnicycleControl)> = Vec::new();
     let mut rejected = 0;
@@ -336,33 +351,27 @@ fn realtime_plant_never_applies_a_rejected_command() {
     let mut last_state: Option<StateSample> = None;
     let mut checked_truths = 0;
     for _ in 0..cases {
-        let sample = next(&states, WAIT).expect("no sample");
+        let sample = next(&ports.states, WAIT).expect("no sample");
         let kind = rng.pick(KINDS);
         let case = case(&mut rng, kind, sample.sequence);
         tally.add(case.kind);
-        commands.send(case.command).unwrap();
+        ports.commands.send(case.command).unwrap();
         match case.expect {
             Ok(u) => valid.push((sample.sequence, u)),
             Err(Some(_)) => rejected += 1,
             Err(None) => {}
         }
-        while let Some(truth) = truths.receive().unwrap() {
+        while let Some(truth) = ports.truths.receive().unwrap() {
             check_applied(&truth, &valid);
             checked_truths += 1;
         }
         last_state = Some(sample);
     }
     // Every rejected command is reported once, however late it arrived.
-    let reported = collect_events(&events, rejected, is_command_event, WAIT);
+    let reported = collect_events(&ports.events, rejected, is_command_event, WAIT);
     assert_eq!(reported.len(), rejected);
-    assert!(
-        plant.try_wait().unwrap().is_none(),
-        "the plant must keep running"
-    );
-    terminate(&plant);
-    let code = wait_exit(&mut plant, WAIT);
-    assert!(matches!(code, 0 | 3 | 4), "plant exit code {code}");
-    while let Some(truth) = truths.receive().unwrap() {
+    stop_running_plant(&mut plant);
+    while let Some(truth) = ports.truths.receive().unwrap() {
         check_applied(&truth, &valid);
         checked_truths += 1;
     }
