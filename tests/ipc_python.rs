@@ -238,20 +238,10 @@ fn the_python_lockstep_plant_waits_for_the_recorder_and_loses_no_sample() {
     let id = run_id("python-lossless");
     let dir = temp_dir(&id);
     // 6000 samples at the default δ.
-    let scenario = scenario_file(
-        &dir,
-        "policy = \"kaux\"\nmode = \"lockstep\"\nt_max = 99.7\nx0 = [0.0, 0.0, 0.0]\ndisturbance = \"none\"\n",
-    );
+    let scenario = scenario_file(&dir, LOSSLESS_SCENARIO);
     let scenario = scenario.to_str().unwrap();
     let file = dir.join("run.mcap");
-    let mut recorder = std::process::Command::new(BIN)
-        .args(["recorder", "record", "--run-id", &id, "--output"])
-        .arg(&file)
-        .args(["--scenario", scenario, "--linger-s", "0.5"])
-        .env("IOX2_LOG_LEVEL", "Error")
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut recorder = spawn_lingering_recorder(&id, &file, scenario);
     // The controller and the plant start once the recorder subscribes to
     // the states (so it sees the first one), not after a guessed pause.
     let names = shared::contract::ServiceNames::new(&id).unwrap();

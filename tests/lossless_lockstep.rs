@@ -11,12 +11,13 @@
 mod ipc_support;
 
 use ipc_support::load::CpuHogs;
-use ipc_support::{run_id, scenario_file, spawn, temp_dir, wait_exit, BIN};
+use ipc_support::{
+    run_id, scenario_file, spawn, spawn_lingering_recorder, temp_dir, wait_exit, LOSSLESS_SCENARIO,
+};
 use mcap::read::Options;
 use mcap::MessageStream;
 use shared::contract::ports::{create_node, Receiver};
 use shared::contract::{ServiceNames, StateSample, STATE_QOS};
-use std::process::{Command as Process, Stdio};
 use std::time::Duration;
 
 fn topic_counts(path: &std::path::Path) -> std::collections::HashMap<String, u64> {
@@ -42,10 +43,7 @@ fn fast_lockstep_under_cpu_hogs_with_a_third_subscriber_loses_no_sample() {
         let dir = temp_dir(&id);
         // 6000 samples: 100 s of plant time at the default δ, well past the
         // 1024-sample buffer a recorder falling behind would overflow.
-        let scenario = scenario_file(
-            &dir,
-            "policy = \"kaux\"\nmode = \"lockstep\"\nt_max = 99.7\nx0 = [0.0, 0.0, 0.0]\ndisturbance = \"none\"\n",
-        );
+        let scenario = scenario_file(&dir, LOSSLESS_SCENARIO);
         let scenario = scenario.to_str().unwrap();
         let names = ServiceNames::new(&id).unwrap();
         let node = create_node(&format!("lossless-third-{run}")).unwrap();
@@ -53,14 +51,7 @@ fn fast_lockstep_under_cpu_hogs_with_a_third_subscriber_loses_no_sample() {
         // the recorder's must not).
         let _third = Receiver::<StateSample>::open(&node, &names.state, &STATE_QOS).unwrap();
         let file = dir.join("run.mcap");
-        let mut recorder = Process::new(BIN)
-            .args(["recorder", "record", "--run-id", &id, "--output"])
-            .arg(&file)
-            .args(["--scenario", scenario, "--linger-s", "0.5"])
-            .env("IOX2_LOG_LEVEL", "Error")
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut recorder = spawn_lingering_recorder(&id, &file, scenario);
         std::thread::sleep(Duration::from_millis(500));
         let mut controller = spawn(&["controller", "--run-id", &id, "--scenario", scenario]);
         let stats = dir.join("plant-stats.json");

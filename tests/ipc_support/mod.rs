@@ -52,6 +52,25 @@ pub fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
+/// The scenario of the lossless lockstep runs (Rust and Python plant):
+/// `k_aux` from the origin, no disturbance, 6000 samples (t-max 99.7 s at
+/// the default δ), far more than the recorder's 1024-sample buffers.
+pub const LOSSLESS_SCENARIO: &str = "policy = \"kaux\"\nmode = \"lockstep\"\nt_max = 99.7\nx0 = [0.0, 0.0, 0.0]\ndisturbance = \"none\"\n";
+
+/// Spawns `minmax-mpc recorder record` of `run_id` into `file`, with the
+/// `scenario` file attached and a 0.5 s linger after the run's processes
+/// have gone; iceoryx2 warnings silenced, stdout discarded.
+pub fn spawn_lingering_recorder(run_id: &str, file: &std::path::Path, scenario: &str) -> Child {
+    Process::new(BIN)
+        .args(["recorder", "record", "--run-id", run_id, "--output"])
+        .arg(file)
+        .args(["--scenario", scenario, "--linger-s", "0.5"])
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 /// The pid of the child of process `launcher` that runs `role` (the
 /// launcher starts each of its processes with its role as `argv[0]`).
 pub fn launcher_child(launcher: u32, role: &str) -> u32 {
