@@ -18,6 +18,23 @@ use ipc_support::{run_id, signal, spawn, temp_dir, wait_exit, wait_status};
 use shared::rng::SplitMix64;
 use std::time::{Duration, Instant};
 
+/// The arguments of a quiet `minmax-mpc run` of `id` in `mode` up to
+/// `t_max` seconds, recording under `out`.
+fn run_args<'a>(id: &'a str, mode: &'a str, t_max: &'a str, out: &'a str) -> Vec<&'a str> {
+    vec![
+        "run",
+        "--run-id",
+        id,
+        "--mode",
+        mode,
+        "--t-max",
+        t_max,
+        "--quiet",
+        "--output-dir",
+        out,
+    ]
+}
+
 /// Process ids whose command line names `--run-id <id>` (launcher and
 /// children all carry it).
 fn processes_of_run(id: &str) -> Vec<u32> {
@@ -61,19 +78,7 @@ fn run_trial(trial: &Trial, index: u64) -> Result<(), String> {
     let id = run_id(&format!("su{index}"));
     let dir = temp_dir(&id);
     let out = dir.display().to_string();
-    let args = [
-        "run",
-        "--run-id",
-        &id,
-        "--mode",
-        "lockstep",
-        "--t-max",
-        "0.3",
-        "--quiet",
-        "--output-dir",
-        &out,
-    ];
-    let mut launcher = spawn(&args);
+    let mut launcher = spawn(&run_args(&id, "lockstep", "0.3", &out));
     std::thread::sleep(Duration::from_millis(trial.delay_ms));
     signal(launcher.id(), trial.signal);
     let status = wait_status(&mut launcher, Duration::from_secs(30));
@@ -112,18 +117,7 @@ fn run_trial(trial: &Trial, index: u64) -> Result<(), String> {
         kill_all(&left);
     }
     // The id must be usable again at once.
-    let mut again = spawn(&[
-        "run",
-        "--run-id",
-        &id,
-        "--mode",
-        "lockstep",
-        "--t-max",
-        "0.1",
-        "--quiet",
-        "--output-dir",
-        &out,
-    ]);
+    let mut again = spawn(&run_args(&id, "lockstep", "0.1", &out));
     let rerun = wait_exit(&mut again, Duration::from_secs(60));
     if rerun != 0 && rerun != 3 {
         problems.push(format!(
@@ -176,19 +170,9 @@ fn a_second_launcher_with_a_running_runs_id_is_refused() {
     let id = run_id("dup");
     let dir = temp_dir(&id);
     let out = dir.display().to_string();
-    let mut first = spawn(&[
-        "run",
-        "--run-id",
-        &id,
-        "--mode",
-        "realtime",
-        "--t-max",
-        "3",
-        "--quiet",
-        "--output-dir",
-        &out,
-        "--x0=-0.7,0.7,2.0",
-    ]);
+    let mut first_args = run_args(&id, "realtime", "3", &out);
+    first_args.push("--x0=-0.7,0.7,2.0");
+    let mut first = spawn(&first_args);
     // Wait until the first run's processes are up.
     ipc_support::wait_until(
         "the first run's controller",
@@ -201,18 +185,7 @@ fn a_second_launcher_with_a_running_runs_id_is_refused() {
         },
     );
     let second = std::process::Command::new(ipc_support::BIN)
-        .args([
-            "run",
-            "--run-id",
-            &id,
-            "--mode",
-            "lockstep",
-            "--t-max",
-            "0.2",
-            "--quiet",
-            "--output-dir",
-            &out,
-        ])
+        .args(run_args(&id, "lockstep", "0.2", &out))
         .env("IOX2_LOG_LEVEL", "Error")
         .output()
         .unwrap();
