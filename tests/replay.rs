@@ -8,6 +8,9 @@
 
 mod ipc_support;
 
+use ipc_support::replay::{
+    assert_replayed_identically, listed_differences, samples_where_policy_differs,
+};
 use ipc_support::{run_id, scenario_file, spawn, temp_dir, terminate, wait_exit, BIN};
 use recorder::read::read_run;
 use shared::model::k_aux;
@@ -76,15 +79,8 @@ fn replaying_a_lockstep_run_with_the_recorded_controller_finds_no_difference() {
     assert!(states > 10, "{states} samples recorded");
     assert_eq!(summary["samples_in_file"], states);
     // Lockstep: every sample was answered, so every one is replayed and compared.
-    assert_eq!(summary["samples_replayed"], states);
-    assert_eq!(summary["commands_compared"], states);
-    assert_eq!(summary["commands_differing"], 0);
+    assert_replayed_identically(&summary, states);
     assert_eq!(summary["max_abs_du"], 0.0);
-    assert_eq!(summary["identical"], true);
-    assert_eq!(
-        (summary["policy"].as_str(), summary["nc"].as_u64()),
-        (Some("mpc"), Some(2))
-    );
 }
 
 #[test]
@@ -100,24 +96,11 @@ fn replaying_against_k_aux_reports_exactly_the_samples_where_it_disagrees() {
     let model = Unicycle::new(scenario.params()).expect("model");
     // Independently of the replay: where does k_aux differ from the MPC's
     // recorded command? (The final sample is answered by a stop either way.)
-    let mut expected = Vec::new();
-    for sample in &recorded.states {
-        let Some(command) = recorded
-            .commands
-            .iter()
-            .find(|c| c.answers_sequence == sample.sequence)
-        else {
-            continue;
-        };
-        if command.status != "apply" {
-            continue;
-        }
+    let expected = samples_where_policy_differs(&recorded, |sample| {
         let x = Unicycle::state(sample.state[0], sample.state[1], sample.state[2]);
         let u = k_aux(&model, &x);
-        if command.control != [u[0], u[1]] {
-            expected.push(sample.sequence);
-        }
-    }
+        vec![u[0], u[1]]
+    });
     assert!(
         !expected.is_empty(),
         "this recording should contain MPC commands that k_aux would not give"
@@ -126,13 +109,7 @@ fn replaying_against_k_aux_reports_exactly_the_samples_where_it_disagrees() {
     let (code, summary, stderr) = replay_json(&["--policy", "kaux", "--show", "1000"]);
     assert_eq!(code, Some(5), "{summary:#}\n{stderr}");
     assert_eq!(summary["commands_differing"], expected.len() as u64);
-    let listed: Vec<u64> = summary["first_differences"]
-        .as_array()
-        .expect("differences")
-        .iter()
-        .map(|d| d["sequence"].as_u64().expect("sequence"))
-        .collect();
-    assert_eq!(listed, expected);
+    assert_eq!(listed_differences(&summary), expected);
     assert_eq!(summary["max_abs_du"], 2.0, "bang-bang controls differ by 2");
     assert_eq!(summary["identical"], false);
     assert_eq!(summary["policy"], "kaux");

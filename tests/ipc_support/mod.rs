@@ -7,6 +7,7 @@ pub mod load;
 pub mod lockstep;
 pub mod played;
 pub mod realtime;
+pub mod replay;
 
 use shared::contract::ports::{port_counts, IpcNode, Receiver};
 use shared::contract::{Command, StateSample, COMMAND_QOS, STATE_QOS};

@@ -7,9 +7,15 @@
 //! computed here independently of the replay; a model this binary does not
 //! have is refused by name (exit 2).
 
+#[path = "../../../tests/ipc_support/replay.rs"]
+mod replay_checks;
+
 use double_integrator::DoubleIntegratorSystem;
 use minmax_mpc::system::resolve_model;
 use recorder::read::read_run;
+use replay_checks::{
+    assert_replayed_identically, listed_differences, samples_where_policy_differs,
+};
 use shared::model::k_aux;
 use shared::scenario::Scenario;
 use std::path::{Path, PathBuf};
@@ -73,14 +79,7 @@ fn the_recorded_controller_replays_with_no_difference() {
     let (code, summary, stderr) = replay(&[]);
     assert_eq!(code, Some(0), "{summary:#}\n{stderr}");
     assert_eq!(summary["model"], "double_integrator");
-    assert_eq!(summary["samples_replayed"], states);
-    assert_eq!(summary["commands_compared"], states);
-    assert_eq!(summary["commands_differing"], 0);
-    assert_eq!(summary["identical"], true);
-    assert_eq!(
-        (summary["policy"].as_str(), summary["nc"].as_u64()),
-        (Some("mpc"), Some(2))
-    );
+    assert_replayed_identically(&summary, states);
 }
 
 #[test]
@@ -91,36 +90,17 @@ fn k_aux_differs_exactly_where_it_disagrees_with_the_recorded_mpc() {
     let design = resolve_model(&DoubleIntegratorSystem, &scenario)
         .expect("the recorded scenario")
         .design;
-    let mut expected = Vec::new();
-    for sample in &recorded.states {
-        let Some(command) = recorded
-            .commands
-            .iter()
-            .find(|c| c.answers_sequence == sample.sequence)
-        else {
-            continue;
-        };
-        if command.status != "apply" {
-            continue;
-        }
+    let expected = samples_where_policy_differs(&recorded, |sample| {
         let x = nalgebra::SVector::<f64, 2>::from_column_slice(sample.state());
-        if command.control != [k_aux(&design, &x)[0]] {
-            expected.push(sample.sequence);
-        }
-    }
+        vec![k_aux(&design, &x)[0]]
+    });
     assert!(
         !expected.is_empty(),
         "the recorded MPC should give commands k_aux would not"
     );
     let (code, summary, stderr) = replay(&["--policy", "kaux", "--show", "1000"]);
     assert_eq!(code, Some(5), "{summary:#}\n{stderr}");
-    let listed: Vec<u64> = summary["first_differences"]
-        .as_array()
-        .expect("differences")
-        .iter()
-        .map(|d| d["sequence"].as_u64().expect("sequence"))
-        .collect();
-    assert_eq!(listed, expected);
+    assert_eq!(listed_differences(&summary), expected);
     assert_eq!(summary["commands_differing"], expected.len() as u64);
     assert_eq!(summary["max_abs_du"], 2.0, "bang-bang: u_max − (−u_max)");
 }
