@@ -11,9 +11,9 @@
 //!   lies within a relative `1e-12` of `r²`, where `hypot` is called. The
 //!   rounding of `x² + y²` and of `hypot` is a few `1e-16`, so outside that
 //!   band both answers agree.
-//! * **Wrapping**: `wrap_to_pi(a) = fmod(a + π, 2π) − π`, and `fmod(y, 2π)`
-//!   is exactly `y` when `0 ≤ y < 2π`, so the same formula without the
-//!   `fmod` gives the same bits in that (usual) case.
+//! * **Wrapping** is `shared::angle::wrap_to_pi`, whose usual case is one
+//!   add, one integer compare and one subtract (no `fmod`, no correction;
+//!   the argument is in its docs).
 //! * **The cone while driving straight.** The heading `θ` is inside the
 //!   cone from `φ_m` to `φ_M` (the directions to the two aim points) iff it
 //!   lies in the wedge `cross(d_m, h) ≥ 0, cross(h, d_M) ≥ 0`. The exact
@@ -46,12 +46,13 @@
 use super::model::{
     generic_aux_interval, AuxMemo, Interval, LevelMemo, SolverModel, LEVEL_MEMO_SLOTS,
 };
+use shared::angle::wrap_to_pi;
 use shared::model::{Disturbance, State};
 use shared::unicycle::geometry::{HeadingCone, CONE_EDGE_TOLERANCE_RAD};
 use shared::unicycle::{
     wrapped_square_integral, Formulas, Unicycle, CONTROL_DIM, DISTURBANCE_DIM, STATE_DIM,
 };
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::PI;
 
 /// Relative band around `r²` inside which a radius test calls `hypot`.
 const RADIUS_BAND: f64 = 1e-12;
@@ -233,23 +234,6 @@ fn rotation_integral(theta: f64, dt: f64, terms: &Terms) -> f64 {
     0.0 + (a * a * (t1 - t0) + a * b * (t1 * t1 - t0 * t0) + terms.rotation_cubic)
 }
 
-/// [`shared::angle::wrap_to_pi`], bit for bit, without `fmod` in the usual case.
-#[inline]
-pub(crate) fn wrap_to_pi(angle: f64) -> f64 {
-    let shifted = angle + PI;
-    let reduced = if (0.0..TAU).contains(&shifted) {
-        shifted
-    } else {
-        shifted.rem_euclid(TAU)
-    };
-    let wrapped = reduced - PI;
-    if wrapped >= PI {
-        wrapped - TAU
-    } else {
-        wrapped
-    }
-}
-
 /// `x.hypot(y) <= limit`, bit for bit, calling `hypot` only near the edge.
 #[inline]
 pub(crate) fn radius_at_most(x: f64, y: f64, limit: f64) -> bool {
@@ -403,6 +387,7 @@ mod tests {
     use super::*;
     use shared::disturbance::unit_interval;
     use shared::unicycle::UnicycleParams;
+    use std::f64::consts::TAU;
 
     fn same(a: &Interval<3>, b: &Interval<3>) -> bool {
         match (a, b) {
@@ -417,31 +402,7 @@ mod tests {
     }
 
     #[test]
-    fn wrap_and_radius_equal_the_shared_functions_bit_for_bit() {
-        let specials = [
-            0.0,
-            -0.0,
-            PI,
-            -PI,
-            TAU,
-            -TAU,
-            3.0 * PI,
-            PI - 1e-16,
-            -PI + 1e-16,
-            1e300,
-            -7.5,
-        ];
-        for (i, a) in specials
-            .into_iter()
-            .chain((0..20_000).map(|i| 40.0 * (unit_interval(3, i) - 0.5)))
-            .enumerate()
-        {
-            assert_eq!(
-                wrap_to_pi(a).to_bits(),
-                shared::angle::wrap_to_pi(a).to_bits(),
-                "{i}: {a}"
-            );
-        }
+    fn the_radius_test_equals_hypot_bit_for_bit() {
         for i in 0..20_000 {
             let r = 1.0 + 4e-12 * (unit_interval(4, i) - 0.5);
             let a = TAU * unit_interval(5, i);
