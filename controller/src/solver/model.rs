@@ -73,6 +73,78 @@ pub trait SolverModel<const N: usize, const M: usize, const P: usize>:
     {
         generic_aux_interval(self, x, d)
     }
+
+    /// Runs the `k_aux` intervals `range.0..range.1` from `x`, adding each
+    /// interval's cost to `acc` and stopping as soon as the sum reaches
+    /// `budget`; interval `k` runs under `d_at(k)`. Counts into `steps`
+    /// every interval that did not stop in `Θ`. Must equal
+    /// [`aux_run_by_intervals`] exactly (same end, same bits, same steps),
+    /// which is the default; a model overrides it to run a repeated kind of
+    /// interval (the unicycle: rotating on the spot) with the work that
+    /// does not change between them done once.
+    #[allow(clippy::too_many_arguments)]
+    fn aux_run(
+        &self,
+        x: State<N>,
+        acc: f64,
+        range: (usize, usize),
+        budget: f64,
+        d_at: impl Fn(usize) -> Disturbance<P>,
+        memo: &mut AuxMemo,
+        steps: &mut u64,
+    ) -> AuxRun<N>
+    where
+        Self: Sized,
+    {
+        aux_run_by_intervals(self, x, acc, range, budget, d_at, memo, steps)
+    }
+}
+
+/// How a run of `k_aux` intervals ([`SolverModel::aux_run`]) ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AuxRun<const N: usize> {
+    /// Every interval ran: the state at the end and the accumulated cost.
+    Continue(State<N>, f64),
+    /// A sample in `Θ` stopped the prediction: the accumulated cost.
+    Done(f64),
+    /// `X` was left, or the accumulated cost reached the budget.
+    Cut,
+}
+
+/// [`SolverModel::aux_run`] one [`SolverModel::aux_interval`] at a time:
+/// the default, and the reference an override must equal.
+#[allow(clippy::too_many_arguments)]
+pub fn aux_run_by_intervals<D, const N: usize, const M: usize, const P: usize>(
+    design: &D,
+    mut x: State<N>,
+    mut acc: f64,
+    range: (usize, usize),
+    budget: f64,
+    d_at: impl Fn(usize) -> Disturbance<P>,
+    memo: &mut AuxMemo,
+    steps: &mut u64,
+) -> AuxRun<N>
+where
+    D: SolverModel<N, M, P>,
+{
+    for k in range.0..range.1 {
+        match design.aux_interval(&x, &d_at(k), memo) {
+            Interval::InTarget => return AuxRun::Done(acc),
+            Interval::LeftX => {
+                *steps += 1;
+                return AuxRun::Cut;
+            }
+            Interval::Next(next, cost) => {
+                *steps += 1;
+                acc += cost;
+                if acc >= budget {
+                    return AuxRun::Cut;
+                }
+                x = next;
+            }
+        }
+    }
+    AuxRun::Continue(x, acc)
 }
 
 /// One `k_aux` interval through the design's generic interface: the

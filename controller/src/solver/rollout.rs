@@ -21,7 +21,7 @@
 use super::context::Context;
 use super::leaf_cache::Cached;
 pub(crate) use super::model::Interval;
-use super::model::SolverModel;
+use super::model::{AuxRun, SolverModel};
 use super::workspace::Workspace;
 use shared::model::{Control, Disturbance, State};
 
@@ -77,7 +77,21 @@ enum Stretch<const N: usize> {
     Cut,
 }
 
-/// Runs tail intervals `from..to` with the per-interval level `level(k)`.
+/// Where a stretch takes its per-interval tail levels from.
+#[derive(Clone, Copy)]
+enum Levels {
+    /// The same level on every interval.
+    Constant(usize),
+    /// `ws.leaf_signal[k]`.
+    LeafSignal,
+    /// `ws.ls_trial[k]`.
+    Trial,
+}
+
+/// Runs tail intervals `from..to` with the per-interval levels of `levels`.
+/// With `record`, keeps the states and costs along the way (the local
+/// search's current signal) one interval at a time; otherwise the model's
+/// [`SolverModel::aux_run`] runs them.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn stretch<D, const N: usize, const M: usize, const P: usize>(
@@ -87,19 +101,51 @@ fn stretch<D, const N: usize, const M: usize, const P: usize>(
     mut acc: f64,
     range: (usize, usize),
     budget: f64,
-    level: impl Fn(&Workspace<N, M, P>, usize) -> usize,
+    levels: Levels,
     record: bool,
 ) -> Stretch<N>
 where
     D: SolverModel<N, M, P>,
 {
+    if !record {
+        let signal: &[u8] = match levels {
+            Levels::Constant(_) => &[],
+            Levels::LeafSignal => &ws.leaf_signal,
+            Levels::Trial => &ws.ls_trial,
+        };
+        let (memo, steps) = (&mut ws.aux_memo, &mut ws.counts.steps);
+        let run = match levels {
+            Levels::Constant(level) => {
+                let d = ctx.tail_d[level];
+                ctx.design
+                    .aux_run(x, acc, range, budget, |_| d, memo, steps)
+            }
+            Levels::LeafSignal | Levels::Trial => ctx.design.aux_run(
+                x,
+                acc,
+                range,
+                budget,
+                |k| ctx.tail_d[signal[k] as usize],
+                memo,
+                steps,
+            ),
+        };
+        return match run {
+            AuxRun::Continue(end, end_acc) => Stretch::Continue(end, end_acc),
+            AuxRun::Done(value) => Stretch::Done(value),
+            AuxRun::Cut => Stretch::Cut,
+        };
+    }
     for k in range.0..range.1 {
-        let d = ctx.tail_d[level(ws, k)];
+        let level = match levels {
+            Levels::Constant(level) => level,
+            Levels::LeafSignal => ws.leaf_signal[k] as usize,
+            Levels::Trial => ws.ls_trial[k] as usize,
+        };
+        let d = ctx.tail_d[level];
         match aux_interval(ctx, ws, &x, &d) {
             Interval::InTarget => {
-                if record {
-                    ws.ls_end = k;
-                }
+                ws.ls_end = k;
                 return Stretch::Done(acc);
             }
             Interval::LeftX => return Stretch::Cut,
@@ -109,16 +155,12 @@ where
                     return Stretch::Cut;
                 }
                 x = next;
-                if record {
-                    ws.ls_states[k + 1] = x;
-                    ws.ls_acc[k + 1] = acc;
-                }
+                ws.ls_states[k + 1] = x;
+                ws.ls_acc[k + 1] = acc;
             }
         }
     }
-    if record {
-        ws.ls_end = range.1;
-    }
+    ws.ls_end = range.1;
     Stretch::Continue(x, acc)
 }
 
@@ -253,7 +295,16 @@ where
     let range = (ctx.block_bounds[block], ctx.block_bounds[block + 1]);
     for level in 0..ctx.tail_d.len() {
         ws.tail_cur_blocks[block] = level as u8;
-        match stretch(ctx, ws, x, acc, range, budget, |_, _| level, false) {
+        match stretch(
+            ctx,
+            ws,
+            x,
+            acc,
+            range,
+            budget,
+            Levels::Constant(level),
+            false,
+        ) {
             Stretch::Cut => return false,
             Stretch::Done(value) => {
                 if value > *best {
@@ -294,16 +345,7 @@ where
     // Record the states along the current worst signal.
     ws.ls_states[0] = *x;
     ws.ls_acc[0] = 0.0;
-    if let Stretch::Cut = stretch(
-        ctx,
-        ws,
-        *x,
-        0.0,
-        (0, n),
-        budget,
-        |w, k| w.leaf_signal[k] as usize,
-        true,
-    ) {
+    if let Stretch::Cut = stretch(ctx, ws, *x, 0.0, (0, n), budget, Levels::LeafSignal, true) {
         return false;
     }
     for s in 0..ctx.segment_bounds.len() - 1 {
@@ -327,7 +369,7 @@ where
                 start_acc,
                 (from, n),
                 budget,
-                |w, k| w.ls_trial[k] as usize,
+                Levels::Trial,
                 false,
             ) {
                 Stretch::Cut => return false,
@@ -348,7 +390,7 @@ where
                     start_acc,
                     (from, n),
                     f64::INFINITY,
-                    |w, k| w.leaf_signal[k] as usize,
+                    Levels::LeafSignal,
                     true,
                 );
             }

@@ -44,7 +44,8 @@
 //! kernel with the generic path on whole tail rollouts, bit for bit.
 
 use super::model::{
-    generic_aux_interval, AuxMemo, Interval, LevelMemo, SolverModel, LEVEL_MEMO_SLOTS,
+    aux_run_by_intervals, generic_aux_interval, AuxMemo, AuxRun, Interval, LevelMemo, SolverModel,
+    LEVEL_MEMO_SLOTS,
 };
 use shared::angle::wrap_to_pi;
 use shared::model::{Disturbance, State};
@@ -380,11 +381,147 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
             }
         }
     }
+
+    // Interval by interval, except that after a rotation on the spot the
+    // following rotations at the same position run in `rotations`.
+    #[inline(always)]
+    fn aux_run(
+        &self,
+        mut x: State<STATE_DIM>,
+        mut acc: f64,
+        range: (usize, usize),
+        budget: f64,
+        d_at: impl Fn(usize) -> Disturbance<DISTURBANCE_DIM>,
+        memo: &mut AuxMemo,
+        steps: &mut u64,
+    ) -> AuxRun<STATE_DIM> {
+        if self.params().formulas != Formulas::Corrected {
+            return aux_run_by_intervals(self, x, acc, range, budget, d_at, memo, steps);
+        }
+        let mut k = range.0;
+        while k < range.1 {
+            match self.aux_interval(&x, &d_at(k), memo) {
+                Interval::InTarget => return AuxRun::Done(acc),
+                Interval::LeftX => {
+                    *steps += 1;
+                    return AuxRun::Cut;
+                }
+                Interval::Next(next, cost) => {
+                    *steps += 1;
+                    acc += cost;
+                    if acc >= budget {
+                        return AuxRun::Cut;
+                    }
+                    let on_the_spot =
+                        next[0].to_bits() == x[0].to_bits() && next[1].to_bits() == x[1].to_bits();
+                    x = next;
+                    k += 1;
+                    if on_the_spot && k < range.1 {
+                        let run = Rotations {
+                            model: self,
+                            end: range.1,
+                            budget,
+                        };
+                        match run.run(x, acc, k, &d_at, memo, steps) {
+                            RotationsEnd::Ended(end) => return end,
+                            RotationsEnd::Straight(theta, at_acc, at) => {
+                                x[2] = theta;
+                                acc = at_acc;
+                                k = at;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        AuxRun::Continue(x, acc)
+    }
+}
+
+/// How [`Rotations::run`] ended.
+enum RotationsEnd {
+    /// The run is over (the end of the range, `Θ`, leaving `X`, the budget).
+    Ended(AuxRun<STATE_DIM>),
+    /// Interval `k` (third field) is not a rotation: the heading, the cost
+    /// so far, and `k`; the interval-by-interval path takes over there.
+    Straight(f64, f64, usize),
+}
+
+/// Rotations on the spot, one after another: the intervals
+/// `aux_interval` computes when the position stays the same, with what
+/// depends only on the position done once (the cone, `Θ`'s disk test, the
+/// `X` test, `(px² + py²) δ`). The same expressions on the same operands,
+/// so the same bits:
+///
+/// * the heading `x[2]` at each interval is an output of `wrap_to_pi`,
+///   which is a fixed point of it (`shared::angle::wrap_to_pi`), so
+///   `aux_interval`'s `wrap_to_pi(x[2])` is `x[2]` itself;
+/// * at an unchanged position `aux_interval` decides the signs by the exact
+///   cone (the certificate is only tried elsewhere, and it agrees with the
+///   exact cone wherever it answers), here from the cone computed once;
+/// * an interval whose signs agree (a straight move) is handed back
+///   untouched, as is the end of the range.
+struct Rotations<'a> {
+    model: &'a Unicycle,
+    end: usize,
+    budget: f64,
+}
+
+impl Rotations<'_> {
+    #[inline(always)]
+    fn run(
+        &self,
+        x: State<STATE_DIM>,
+        mut acc: f64,
+        mut k: usize,
+        d_at: &impl Fn(usize) -> Disturbance<DISTURBANCE_DIM>,
+        memo: &mut AuxMemo,
+        steps: &mut u64,
+    ) -> RotationsEnd {
+        let params = self.model.params();
+        let (px, py, mut theta) = (x[0], x[1], x[2]);
+        let key = [px.to_bits(), py.to_bits()];
+        if !(memo.valid && memo.key == key) {
+            store_cone(self.model, memo, px, py, key);
+        }
+        let (bisector, reach) = (memo.data[0], memo.data[1]);
+        let dt = params.delta;
+        let in_disk = radius_at_most(px, py, params.eps1);
+        let inside_x = radius_at_most(px, py, params.radius);
+        let position_cost = (px * px + py * py) * dt;
+        while k < self.end {
+            if in_disk && theta.abs() <= params.eps2 {
+                return RotationsEnd::Ended(AuxRun::Done(acc));
+            }
+            let offset = wrap_to_pi(theta - bisector);
+            let (s1, s2) = (reach - offset >= 0.0, offset + reach >= 0.0);
+            if s1 == s2 {
+                return RotationsEnd::Straight(theta, acc, k);
+            }
+            let terms = level_terms(memo, d_at(k)[0], dt, if s1 { 0 } else { 1 });
+            let cost = position_cost + rotation_integral(theta, dt, &terms);
+            *steps += 1;
+            if !inside_x {
+                return RotationsEnd::Ended(AuxRun::Cut);
+            }
+            acc += cost;
+            if acc >= self.budget {
+                return RotationsEnd::Ended(AuxRun::Cut);
+            }
+            theta = wrap_to_pi(theta + terms.signed_dt);
+            k += 1;
+        }
+        RotationsEnd::Ended(AuxRun::Continue(
+            State::<STATE_DIM>::from([px, py, theta]),
+            acc,
+        ))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solver::WithoutFastPath;
     use shared::disturbance::unit_interval;
     use shared::unicycle::UnicycleParams;
     use std::f64::consts::TAU;
@@ -439,6 +576,101 @@ mod tests {
             }
         }
         assert!(checked > 10_000);
+    }
+
+    fn same_run(a: &AuxRun<3>, b: &AuxRun<3>) -> bool {
+        match (a, b) {
+            (AuxRun::Continue(x, c), AuxRun::Continue(y, e)) => {
+                c.to_bits() == e.to_bits()
+                    && x.iter()
+                        .zip(y.iter())
+                        .all(|(p, q)| p.to_bits() == q.to_bits())
+            }
+            (AuxRun::Done(c), AuxRun::Done(e)) => c.to_bits() == e.to_bits(),
+            _ => a == b,
+        }
+    }
+
+    /// Whole runs (the kernel's `aux_run`, with its rotations on the spot)
+    /// against the generic intervals one at a time: same end, same bits,
+    /// same step count, under piecewise-constant `d` on the solver's tail
+    /// levels, budgets from "cut early" to `+∞`, and ranges that start and
+    /// end anywhere (also inside a rotation).
+    #[test]
+    fn the_kernel_run_equals_the_generic_intervals_bit_for_bit() {
+        let model = Unicycle::new(UnicycleParams::default()).unwrap();
+        let generic = WithoutFastPath(model.clone());
+        let d_max = model.params().d_max;
+        let levels = [-d_max, -0.5 * d_max, 0.0, 0.5 * d_max, d_max];
+        let mut memo = AuxMemo::default();
+        let mut generic_memo = AuxMemo::default();
+        let (mut ends, mut rotation_steps) = ([0usize; 3], 0u64);
+        for i in 0..4000u64 {
+            let r = 1.05 * unit_interval(17, 8 * i).sqrt();
+            let a = TAU * unit_interval(17, 8 * i + 1);
+            let th = 4.0 * PI * (unit_interval(17, 8 * i + 2) - 0.5);
+            let mut x = Unicycle::state(r * a.cos(), r * a.sin(), th);
+            if i < 8 {
+                x = Unicycle::state(
+                    [0.0, -0.0, 0.5, 0.0][i as usize % 4],
+                    [0.3, 0.0, -0.0, 0.0][i as usize % 4],
+                    th,
+                );
+            }
+            let signal: Vec<Disturbance<1>> = (0..126u64)
+                .map(|k| {
+                    let block = (k / (1 + i % 21)) as u64;
+                    let pick = unit_interval(18, i * 1000 + block);
+                    let level = if i % 3 == 0 {
+                        d_max * (2.0 * pick - 1.0)
+                    } else {
+                        levels[(pick * 5.0) as usize % 5]
+                    };
+                    Disturbance::<1>::from([level])
+                })
+                .collect();
+            let from = (unit_interval(19, i) * 60.0) as usize;
+            let to = from + (unit_interval(20, i) * (126 - from) as f64) as usize;
+            let budget = match i % 4 {
+                0 => f64::INFINITY,
+                _ => 0.01 + 4.0 * unit_interval(21, i),
+            };
+            let acc = 0.1 * unit_interval(22, i);
+            let (mut fast_steps, mut slow_steps) = (0u64, 0u64);
+            let fast = model.aux_run(
+                x,
+                acc,
+                (from, to),
+                budget,
+                |k| signal[k],
+                &mut memo,
+                &mut fast_steps,
+            );
+            let slow = aux_run_by_intervals(
+                &generic,
+                x,
+                acc,
+                (from, to),
+                budget,
+                |k| signal[k],
+                &mut generic_memo,
+                &mut slow_steps,
+            );
+            assert!(
+                same_run(&fast, &slow),
+                "{i}: state {x:?} range {from}..{to} budget {budget}: {fast:?} vs {slow:?}"
+            );
+            assert_eq!(fast_steps, slow_steps, "{i}: steps");
+            ends[match fast {
+                AuxRun::Continue(..) => 0,
+                AuxRun::Done(_) => 1,
+                AuxRun::Cut => 2,
+            }] += 1;
+            rotation_steps += fast_steps;
+        }
+        // Every way a run ends is exercised, over many intervals.
+        assert!(ends.iter().all(|&n| n > 100), "{ends:?}");
+        assert!(rotation_steps > 100_000, "{rotation_steps}");
     }
 
     /// Whole tail rollouts under piecewise-constant `d`, fast against
