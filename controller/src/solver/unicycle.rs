@@ -157,14 +157,25 @@ fn wrapped_square_integral_out_of_line(theta: f64, rate: f64, dt: f64) -> f64 {
 /// The [`LevelTerms`] of `(d, δ)` for direction `index`, from the memo.
 #[inline]
 fn level_terms(memo: &mut AuxMemo, d: f64, dt: f64, index: usize) -> Terms {
+    let slot = level_slot(memo, d, dt);
+    terms_of(&memo.levels[slot].data, index)
+}
+
+/// The memo slot holding the [`LevelTerms`] of `(d, δ)`.
+#[inline]
+fn level_slot(memo: &mut AuxMemo, d: f64, dt: f64) -> usize {
     let key = [d.to_bits(), dt.to_bits()];
     let last = memo.levels_last;
-    let slot = if memo.levels_filled > last && memo.levels[last].key == key {
+    if memo.levels_filled > last && memo.levels[last].key == key {
         last
     } else {
         find_level(memo, d, dt, key)
-    };
-    let data = &memo.levels[slot].data;
+    }
+}
+
+/// Direction `index`'s [`Terms`] out of a [`LevelMemo`]'s data.
+#[inline]
+fn terms_of(data: &[f64; 12], index: usize) -> Terms {
     let base = 6 * (index & 1);
     Terms {
         signed: data[base],
@@ -489,28 +500,46 @@ impl Rotations<'_> {
         let in_disk = radius_at_most(px, py, params.eps1);
         let inside_x = radius_at_most(px, py, params.radius);
         let position_cost = (px * px + py * py) * dt;
+        // The level's terms, copied out of the memo while `d` stays the
+        // same (the memo is keyed by the bits of `d` and `δ`).
+        let first_d = d_at(k)[0];
+        let mut level = (
+            first_d.to_bits(),
+            memo.levels[level_slot(memo, first_d, dt)].data,
+        );
+        // Counted here, added to `steps` on the way out.
+        let mut counted = 0u64;
         while k < self.end {
             if in_disk && theta.abs() <= params.eps2 {
+                *steps += counted;
                 return RotationsEnd::Ended(AuxRun::Done(acc));
             }
             let offset = wrap_to_pi(theta - bisector);
             let (s1, s2) = (reach - offset >= 0.0, offset + reach >= 0.0);
             if s1 == s2 {
+                *steps += counted;
                 return RotationsEnd::Straight(theta, acc, k);
             }
-            let terms = level_terms(memo, d_at(k)[0], dt, if s1 { 0 } else { 1 });
+            let d = d_at(k)[0];
+            if d.to_bits() != level.0 {
+                level = (d.to_bits(), memo.levels[level_slot(memo, d, dt)].data);
+            }
+            let terms = terms_of(&level.1, if s1 { 0 } else { 1 });
             let cost = position_cost + rotation_integral(theta, dt, &terms);
-            *steps += 1;
+            counted += 1;
             if !inside_x {
+                *steps += counted;
                 return RotationsEnd::Ended(AuxRun::Cut);
             }
             acc += cost;
             if acc >= self.budget {
+                *steps += counted;
                 return RotationsEnd::Ended(AuxRun::Cut);
             }
             theta = wrap_to_pi(theta + terms.signed_dt);
             k += 1;
         }
+        *steps += counted;
         RotationsEnd::Ended(AuxRun::Continue(
             State::<STATE_DIM>::from([px, py, theta]),
             acc,
