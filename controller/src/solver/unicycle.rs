@@ -288,6 +288,28 @@ fn surely_forward(eps0: f64, px: f64, py: f64, (sin, cos): (f64, f64)) -> bool {
     towards > 0.0 && after_min > -CONE_CERTIFY * nm && before_max > -CONE_CERTIFY * nb
 }
 
+/// A straight move from `(px, py)` with heading `θ` (`sin θ`, `cos θ`):
+/// the end position and `∫ L`, with `straight_interval`'s expressions
+/// (speed · δ and speed² δ³ / 3 from the memo).
+#[inline(always)]
+fn straight_move(
+    px: f64,
+    py: f64,
+    theta: f64,
+    (sin, cos): (f64, f64),
+    dt: f64,
+    terms: &Terms,
+) -> (f64, f64, f64) {
+    let speed = terms.signed;
+    let (ex, ey) = (px + terms.signed_dt * cos, py + terms.signed_dt * sin);
+    let along = px * cos + py * sin;
+    let cost = (px * px + py * py) * dt
+        + along * speed * dt * dt
+        + terms.straight_cubic
+        + theta * theta * dt;
+    (ex, ey, cost)
+}
+
 /// `sin θ, cos θ`, cached by the bits of `θ`.
 #[inline]
 fn trig(memo: &mut AuxMemo, theta: f64) -> (f64, f64) {
@@ -368,15 +390,7 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
         let terms = level_terms(memo, d[0], dt, if s1 { 0 } else { 1 });
         // Unicycle::closed_form_step, expression for expression.
         if s1 == s2 {
-            // straight_interval with speed · δ and speed² δ³ / 3 from the memo.
-            let (sin, cos) = trig(memo, theta);
-            let speed = terms.signed;
-            let (ex, ey) = (px + terms.signed_dt * cos, py + terms.signed_dt * sin);
-            let along = px * cos + py * sin;
-            let cost = (px * px + py * py) * dt
-                + along * speed * dt * dt
-                + terms.straight_cubic
-                + theta * theta * dt;
+            let (ex, ey, cost) = straight_move(px, py, theta, trig(memo, theta), dt, &terms);
             if radius_at_most(px, py, radius) && radius_at_most(ex, ey, radius) {
                 Interval::Next(State::<STATE_DIM>::from([ex, ey, theta]), cost)
             } else {
@@ -393,8 +407,9 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
         }
     }
 
-    // Interval by interval, except that after a rotation on the spot the
-    // following rotations at the same position run in `rotations`.
+    // Interval by interval where the kind of interval changes; the rest of
+    // a phase of rotations on the spot, or of straight moves, runs in a
+    // `Phase` loop.
     #[inline(always)]
     fn aux_run(
         &self,
@@ -427,16 +442,21 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
                         next[0].to_bits() == x[0].to_bits() && next[1].to_bits() == x[1].to_bits();
                     x = next;
                     k += 1;
-                    if on_the_spot && k < range.1 {
-                        let run = Rotations {
+                    if k < range.1 {
+                        let run = Phase {
                             model: self,
                             end: range.1,
                             budget,
                         };
-                        match run.run(x, acc, k, &d_at, memo, steps) {
-                            RotationsEnd::Ended(end) => return end,
-                            RotationsEnd::Straight(theta, at_acc, at) => {
-                                x[2] = theta;
+                        let end = if on_the_spot {
+                            run.rotations(x, acc, k, &d_at, memo, steps)
+                        } else {
+                            run.straight(x, acc, k, &d_at, memo, steps)
+                        };
+                        match end {
+                            PhaseEnd::Ended(end) => return end,
+                            PhaseEnd::Changed(at_x, at_acc, at) => {
+                                x = at_x;
                                 acc = at_acc;
                                 k = at;
                             }
@@ -449,38 +469,38 @@ impl SolverModel<STATE_DIM, CONTROL_DIM, DISTURBANCE_DIM> for Unicycle {
     }
 }
 
-/// How [`Rotations::run`] ended.
-enum RotationsEnd {
+/// How a [`Phase`] ended.
+enum PhaseEnd {
     /// The run is over (the end of the range, `Θ`, leaving `X`, the budget).
     Ended(AuxRun<STATE_DIM>),
-    /// Interval `k` (third field) is not a rotation: the heading, the cost
+    /// Interval `k` (third field) is of the other kind: the state, the cost
     /// so far, and `k`; the interval-by-interval path takes over there.
-    Straight(f64, f64, usize),
+    Changed(State<STATE_DIM>, f64, usize),
 }
 
-/// Rotations on the spot, one after another: the intervals
-/// `aux_interval` computes when the position stays the same, with what
-/// depends only on the position done once (the cone, `Θ`'s disk test, the
-/// `X` test, `(px² + py²) δ`). The same expressions on the same operands,
-/// so the same bits:
+/// A phase of like intervals, one after another, as `aux_interval`
+/// computes them, with what does not change between them done once. The
+/// same expressions on the same operands, so the same bits:
 ///
 /// * the heading `x[2]` at each interval is an output of `wrap_to_pi`,
 ///   which is a fixed point of it (`shared::angle::wrap_to_pi`), so
 ///   `aux_interval`'s `wrap_to_pi(x[2])` is `x[2]` itself;
-/// * at an unchanged position `aux_interval` decides the signs by the exact
-///   cone (the certificate is only tried elsewhere, and it agrees with the
-///   exact cone wherever it answers), here from the cone computed once;
-/// * an interval whose signs agree (a straight move) is handed back
-///   untouched, as is the end of the range.
-struct Rotations<'a> {
+/// * which path `aux_interval` takes to the signs (the cached cone, the
+///   certificate, the exact cone) never changes them: the certificate
+///   answers only where it agrees with the exact cone;
+/// * an interval of the other kind is handed back untouched, as is the end
+///   of the range.
+struct Phase<'a> {
     model: &'a Unicycle,
     end: usize,
     budget: f64,
 }
 
-impl Rotations<'_> {
+impl Phase<'_> {
+    /// Rotations on the spot: the cone, `Θ`'s disk test, the `X` test and
+    /// `(px² + py²) δ` once for the position.
     #[inline(always)]
-    fn run(
+    fn rotations(
         &self,
         x: State<STATE_DIM>,
         mut acc: f64,
@@ -488,7 +508,7 @@ impl Rotations<'_> {
         d_at: &impl Fn(usize) -> Disturbance<DISTURBANCE_DIM>,
         memo: &mut AuxMemo,
         steps: &mut u64,
-    ) -> RotationsEnd {
+    ) -> PhaseEnd {
         let params = self.model.params();
         let (px, py, mut theta) = (x[0], x[1], x[2]);
         let key = [px.to_bits(), py.to_bits()];
@@ -512,13 +532,13 @@ impl Rotations<'_> {
         while k < self.end {
             if in_disk && theta.abs() <= params.eps2 {
                 *steps += counted;
-                return RotationsEnd::Ended(AuxRun::Done(acc));
+                return PhaseEnd::Ended(AuxRun::Done(acc));
             }
             let offset = wrap_to_pi(theta - bisector);
             let (s1, s2) = (reach - offset >= 0.0, offset + reach >= 0.0);
             if s1 == s2 {
                 *steps += counted;
-                return RotationsEnd::Straight(theta, acc, k);
+                return PhaseEnd::Changed(State::<STATE_DIM>::from([px, py, theta]), acc, k);
             }
             let d = d_at(k)[0];
             if d.to_bits() != level.0 {
@@ -529,18 +549,80 @@ impl Rotations<'_> {
             counted += 1;
             if !inside_x {
                 *steps += counted;
-                return RotationsEnd::Ended(AuxRun::Cut);
+                return PhaseEnd::Ended(AuxRun::Cut);
             }
             acc += cost;
             if acc >= self.budget {
                 *steps += counted;
-                return RotationsEnd::Ended(AuxRun::Cut);
+                return PhaseEnd::Ended(AuxRun::Cut);
             }
             theta = wrap_to_pi(theta + terms.signed_dt);
             k += 1;
         }
         *steps += counted;
-        RotationsEnd::Ended(AuxRun::Continue(
+        PhaseEnd::Ended(AuxRun::Continue(
+            State::<STATE_DIM>::from([px, py, theta]),
+            acc,
+        ))
+    }
+
+    /// Straight moves: the heading, its `sin`/`cos` once.
+    #[inline(always)]
+    fn straight(
+        &self,
+        x: State<STATE_DIM>,
+        mut acc: f64,
+        mut k: usize,
+        d_at: &impl Fn(usize) -> Disturbance<DISTURBANCE_DIM>,
+        memo: &mut AuxMemo,
+        steps: &mut u64,
+    ) -> PhaseEnd {
+        let params = self.model.params();
+        let (mut px, mut py, theta) = (x[0], x[1], x[2]);
+        let dt = params.delta;
+        let trig_theta = trig(memo, theta);
+        let first_d = d_at(k)[0];
+        let mut level = (
+            first_d.to_bits(),
+            memo.levels[level_slot(memo, first_d, dt)].data,
+        );
+        let mut counted = 0u64;
+        while k < self.end {
+            let in_disk = radius_at_most(px, py, params.eps1);
+            if in_disk && theta.abs() <= params.eps2 {
+                *steps += counted;
+                return PhaseEnd::Ended(AuxRun::Done(acc));
+            }
+            let [s1, s2] = if !in_disk && surely_forward(params.eps0, px, py, trig_theta) {
+                [true, true]
+            } else {
+                exact_signs(self.model, memo, px, py, theta)
+            };
+            if s1 != s2 {
+                *steps += counted;
+                return PhaseEnd::Changed(State::<STATE_DIM>::from([px, py, theta]), acc, k);
+            }
+            let d = d_at(k)[0];
+            if d.to_bits() != level.0 {
+                level = (d.to_bits(), memo.levels[level_slot(memo, d, dt)].data);
+            }
+            let terms = terms_of(&level.1, if s1 { 0 } else { 1 });
+            let (ex, ey, cost) = straight_move(px, py, theta, trig_theta, dt, &terms);
+            counted += 1;
+            if !(radius_at_most(px, py, params.radius) && radius_at_most(ex, ey, params.radius)) {
+                *steps += counted;
+                return PhaseEnd::Ended(AuxRun::Cut);
+            }
+            acc += cost;
+            if acc >= self.budget {
+                *steps += counted;
+                return PhaseEnd::Ended(AuxRun::Cut);
+            }
+            (px, py) = (ex, ey);
+            k += 1;
+        }
+        *steps += counted;
+        PhaseEnd::Ended(AuxRun::Continue(
             State::<STATE_DIM>::from([px, py, theta]),
             acc,
         ))
@@ -637,7 +719,11 @@ mod tests {
         for i in 0..4000u64 {
             let r = 1.05 * unit_interval(17, 8 * i).sqrt();
             let a = TAU * unit_interval(17, 8 * i + 1);
-            let th = 4.0 * PI * (unit_interval(17, 8 * i + 2) - 0.5);
+            let mut th = 4.0 * PI * (unit_interval(17, 8 * i + 2) - 0.5);
+            if i % 2 == 1 {
+                // Heading roughly at the origin: long straight phases.
+                th = (-a.sin()).atan2(-a.cos()) + 0.6 * (unit_interval(17, 8 * i + 3) - 0.5);
+            }
             let mut x = Unicycle::state(r * a.cos(), r * a.sin(), th);
             if i < 8 {
                 x = Unicycle::state(
