@@ -55,8 +55,8 @@ pub use settings::{SettingsError, SolverSettings};
 
 use context::Context;
 pub use model::{
-    aux_run_by_intervals, generic_aux_interval, AuxMemo, AuxRun, Interval, LevelMemo, SolverModel,
-    WithoutFastPath, LEVEL_MEMO_SLOTS,
+    aux_run_by_intervals, generic_aux_interval, AuxMemo, AuxRun, Interval, LevelMemo, RecentMemo,
+    SolverModel, WithoutFastPath, LEVEL_MEMO_SLOTS, RECENT_MEMO_SLOTS,
 };
 use shared::model::{Lambda, State};
 use std::time::Instant;

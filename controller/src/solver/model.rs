@@ -45,6 +45,26 @@ pub struct AuxMemo {
     pub levels_filled: usize,
     /// The slot that answered last (tried first).
     pub levels_last: usize,
+    /// Earlier contents of `key`/`data`, refilled round robin (the
+    /// unicycle: the cones at recent positions, which the local search's
+    /// trials from one start revisit).
+    pub recent: [RecentMemo; RECENT_MEMO_SLOTS],
+    /// How many of `recent` are filled.
+    pub recent_filled: usize,
+    /// The slot of `recent` refilled next.
+    pub recent_next: usize,
+}
+
+/// Slots of [`AuxMemo::recent`].
+pub const RECENT_MEMO_SLOTS: usize = 8;
+
+/// One entry of [`AuxMemo::recent`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RecentMemo {
+    /// What `data` was computed from (bit patterns).
+    pub key: [u64; 2],
+    /// The cached data.
+    pub data: [f64; 6],
 }
 
 /// Slots of [`AuxMemo::levels`] (at least the tail's disturbance levels).

@@ -44,8 +44,8 @@
 //! kernel with the generic path on whole tail rollouts, bit for bit.
 
 use super::model::{
-    aux_run_by_intervals, generic_aux_interval, AuxMemo, AuxRun, Interval, LevelMemo, SolverModel,
-    LEVEL_MEMO_SLOTS,
+    aux_run_by_intervals, generic_aux_interval, AuxMemo, AuxRun, Interval, LevelMemo, RecentMemo,
+    SolverModel, LEVEL_MEMO_SLOTS, RECENT_MEMO_SLOTS,
 };
 use shared::angle::wrap_to_pi;
 use shared::model::{Disturbance, State};
@@ -327,10 +327,17 @@ fn trig(memo: &mut AuxMemo, theta: f64) -> (f64, f64) {
 /// inline into the tail loop.
 #[inline(never)]
 fn store_cone(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, key: [u64; 2]) {
-    let cone = HeadingCone::at(model.params(), px, py);
-    let half_width = 0.5 * cone.width();
     memo.valid = true;
     memo.key = key;
+    if let Some(recent) = memo.recent[..memo.recent_filled]
+        .iter()
+        .find(|entry| entry.key == key)
+    {
+        memo.data = recent.data;
+        return;
+    }
+    let cone = HeadingCone::at(model.params(), px, py);
+    let half_width = 0.5 * cone.width();
     memo.data = [
         cone.phi_min + half_width,
         half_width + CONE_EDGE_TOLERANCE_RAD,
@@ -339,6 +346,13 @@ fn store_cone(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, key: [u64;
         0.0,
         0.0,
     ];
+    let slot = memo.recent_next;
+    memo.recent[slot] = RecentMemo {
+        key,
+        data: memo.data,
+    };
+    memo.recent_next = (slot + 1) % RECENT_MEMO_SLOTS;
+    memo.recent_filled = (memo.recent_filled + 1).min(RECENT_MEMO_SLOTS);
 }
 
 /// The exact `σ_aux` signs at `(px, py, θ)` with the cone cached by position
