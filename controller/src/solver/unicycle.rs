@@ -40,6 +40,15 @@
 //!   run once per position or level (the exact cone, a new memo entry, the
 //!   wrap) are kept out of line so that the loop stays small.
 //!
+//! * **Phases** ([`SolverModel::aux_run`]): the interval where the kind of
+//!   move changes goes through `aux_interval`; the rest of a phase of
+//!   rotations on the spot (most of the strong adversary's intervals) or of
+//!   straight moves runs in a [`Phase`] loop that does once what does not
+//!   change within it (see there why the bits are the same).
+//! * **Recent cones**: the exact cones of the last few positions are kept
+//!   ([`AuxMemo::recent`]); the local search's trials from one start
+//!   revisit them.
+//!
 //! `Formulas::Literal` takes the generic path. The test below compares the
 //! kernel with the generic path on whole tail rollouts, bit for bit.
 
@@ -724,7 +733,7 @@ mod tests {
     #[test]
     fn the_kernel_run_equals_the_generic_intervals_bit_for_bit() {
         let model = Unicycle::new(UnicycleParams::default()).unwrap();
-        let generic = WithoutFastPath(model.clone());
+        let generic = WithoutFastPath(model);
         let d_max = model.params().d_max;
         let levels = [-d_max, -0.5 * d_max, 0.0, 0.5 * d_max, d_max];
         let mut memo = AuxMemo::default();
@@ -748,7 +757,7 @@ mod tests {
             }
             let signal: Vec<Disturbance<1>> = (0..126u64)
                 .map(|k| {
-                    let block = (k / (1 + i % 21)) as u64;
+                    let block = k / (1 + i % 21);
                     let pick = unit_interval(18, i * 1000 + block);
                     let level = if i % 3 == 0 {
                         d_max * (2.0 * pick - 1.0)
