@@ -545,11 +545,15 @@ impl Phase<'_> {
         let position_cost = (px * px + py * py) * dt;
         // The level's terms, copied out of the memo while `d` stays the
         // same (the memo is keyed by the bits of `d` and `δ`).
+        if !inside_x {
+            // Not after a rotation that stayed in X: the general path.
+            return PhaseEnd::Changed(x, acc, k);
+        }
+        // The terms of the level and direction, while both stay the same
+        // (the memo is keyed by the bits of `d` and `δ`).
         let first_d = d_at(k)[0];
-        let mut level = (
-            first_d.to_bits(),
-            memo.levels[level_slot(memo, first_d, dt)].data,
-        );
+        let mut terms_key = (first_d.to_bits(), true);
+        let mut terms = level_terms(memo, first_d, dt, 0);
         // Counted here, added to `steps` on the way out.
         let mut counted = 0u64;
         while k < self.end {
@@ -564,16 +568,12 @@ impl Phase<'_> {
                 return PhaseEnd::Changed(State::<STATE_DIM>::from([px, py, theta]), acc, k);
             }
             let d = d_at(k)[0];
-            if d.to_bits() != level.0 {
-                level = (d.to_bits(), memo.levels[level_slot(memo, d, dt)].data);
+            if (d.to_bits(), s1) != terms_key {
+                terms_key = (d.to_bits(), s1);
+                terms = level_terms(memo, d, dt, if s1 { 0 } else { 1 });
             }
-            let terms = terms_of(&level.1, if s1 { 0 } else { 1 });
             let cost = position_cost + rotation_integral(theta, dt, &terms);
             counted += 1;
-            if !inside_x {
-                *steps += counted;
-                return PhaseEnd::Ended(AuxRun::Cut);
-            }
             acc += cost;
             if acc >= self.budget {
                 *steps += counted;
