@@ -39,7 +39,6 @@
 //! * **Inlined.** The interval is inlined into the tail loop; the parts that
 //!   run once per position or level (the exact cone, a new memo entry, the
 //!   wrap) are kept out of line so that the loop stays small.
-//!
 //! * **Phases** ([`SolverModel::aux_run`]): the interval where the kind of
 //!   move changes goes through `aux_interval`; the rest of a phase of
 //!   rotations on the spot (most of the strong adversary's intervals) or of
