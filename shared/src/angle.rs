@@ -50,6 +50,7 @@ pub fn wrap_to_pi(angle_rad: f64) -> f64 {
 }
 
 /// The general case of [`wrap_to_pi`] for `shifted = angle + π`, out of line.
+#[cold]
 #[inline(never)]
 fn wrap_shifted_general(shifted: f64) -> f64 {
     let wrapped = shifted.rem_euclid(TAU) - PI;

@@ -147,6 +147,7 @@ struct Terms {
 }
 
 /// The generic interval (`Formulas::Literal`), out of line.
+#[cold]
 #[inline(never)]
 fn generic_out_of_line(
     model: &Unicycle,
@@ -157,6 +158,7 @@ fn generic_out_of_line(
 }
 
 /// `wrapped_square_integral` out of line (a wrap within the interval is rare).
+#[cold]
 #[inline(never)]
 fn wrapped_square_integral_out_of_line(theta: f64, rate: f64, dt: f64) -> f64 {
     wrapped_square_integral(theta, rate, dt)
@@ -197,6 +199,7 @@ fn terms_of(data: &[f64; 12], index: usize) -> Terms {
 
 /// The memo slot of `key` (filled in if missing), out of line: the level
 /// changes only at block and segment boundaries.
+#[cold]
 #[inline(never)]
 fn find_level(memo: &mut AuxMemo, d: f64, dt: f64, key: [u64; 2]) -> usize {
     let slot = if let Some(found) = memo.levels[..memo.levels_filled]
@@ -264,8 +267,15 @@ pub(crate) fn radius_at_most(x: f64, y: f64, limit: f64) -> bool {
     } else if squared >= limit_squared * (1.0 + RADIUS_BAND) {
         false
     } else {
-        x.hypot(y) <= limit
+        hypot_at_most(x, y, limit)
     }
+}
+
+/// `x.hypot(y) <= limit`, out of line (only within the band).
+#[cold]
+#[inline(never)]
+fn hypot_at_most(x: f64, y: f64, limit: f64) -> bool {
+    x.hypot(y) <= limit
 }
 
 /// `true` only if the exact `σ_aux` at `(px, py)` (outside the `ε1`-disk)
@@ -333,6 +343,7 @@ fn trig(memo: &mut AuxMemo, theta: f64) -> (f64, f64) {
 /// Computes the exact cone at `(px, py)` into the memo: once per position,
 /// kept out of line so that the per-interval code stays small enough to
 /// inline into the tail loop.
+#[cold]
 #[inline(never)]
 fn store_cone(model: &Unicycle, memo: &mut AuxMemo, px: f64, py: f64, key: [u64; 2]) {
     memo.valid = true;
