@@ -192,6 +192,7 @@ where
     let mut plant = match scenario.plant {
         PlantSource::Sim => {
             let mut plant_args = common("plant");
+            plant_args.extend(args.spin_args_of("plant"));
             plant_args.extend(["--stats".into(), path_arg(&files.plant_stats)]);
             Some(ChildProcess::spawn("plant", &plant_args)?)
         }

@@ -192,6 +192,12 @@ fn run_rejects_bad_flag_values_naming_flag_and_value() {
         ),
         (&["--run-id", ""], &["--run-id"]),
         (&["--speed", "1"], &["--speed"]),
+        (&["--spin-us=-1"], &["--spin-us", "-1"]),
+        (&["--spin-us", "100000"], &["--spin-us 100000", "δ"]),
+        (
+            &["--spin-us", "300", "--plant", "external"],
+            &["--spin-us 300", "--plant sim"],
+        ),
     ];
     let id = run_id("cfg-flags");
     let dir = temp_dir(&id);

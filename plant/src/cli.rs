@@ -17,6 +17,7 @@ use shared::scenario::{BadInput, ClockMode, Scenario};
 use shared::unicycle::Unicycle;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// Command-line arguments of the `plant` process.
 #[derive(Debug, Clone, Args)]
@@ -46,6 +47,13 @@ pub struct PlantArgs {
     /// (`minmax-mpc timeline DIR` joins it with the controller's).
     #[arg(long, value_name = "FILE")]
     pub timeline: Option<PathBuf>,
+    /// Realtime mode: spend the last N µs before each sampling instant
+    /// polling the clock and the commands instead of sleeping. Takes the
+    /// OS's wake-up latency out of the instant (p99 197 µs → 0.1 µs on a
+    /// quiet VM, docs/ipc.md) for a CPU busy N µs every δ; it cannot
+    /// remove the host's preemption. 0 (default): sleep to the instant.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub spin_us: u64,
     /// Real-time scheduling (SCHED_FIFO priority, memory lock, CPU).
     #[command(flatten)]
     pub realtime: shared::realtime::RealtimeArgs,
@@ -86,10 +94,19 @@ where
     }
     ServiceNames::new(&scenario.run_id).map_err(|e| BadInput(e.to_string()))?;
     scenario.x0 = x0.as_slice().to_vec();
+    let delta_us = model.sampling_interval() * 1e6;
+    if args.spin_us as f64 >= delta_us {
+        return Err(BadInput(format!(
+            "--spin-us {}: the spin before each instant must be shorter than δ = {delta_us} µs",
+            args.spin_us
+        ))
+        .into());
+    }
     let options = RunOptions {
         raw_latencies: args.stats_raw,
         ignore_target: args.ignore_target,
         linger: FINAL_LINGER,
+        spin_before_instant: Duration::from_micros(args.spin_us),
     };
     let start = model.normalize_state(&x0);
     let simulator = Simulator::<Mo, N, M, P>::new(model.clone(), disturbance, start);

@@ -11,7 +11,7 @@ use crate::system::resolve::{params_of, smallest, x0_of, ModelRun};
 use crate::system::{ParamInvalid, System};
 use clap::Args;
 use shared::flags::ScenarioFlags;
-use shared::model::{Model, State};
+use shared::model::{BangBangDesign, Model, State};
 use shared::scenario::{ClockMode, PlantSource, Scenario};
 use std::path::PathBuf;
 
@@ -59,6 +59,11 @@ pub struct RunArgs {
     /// plant, controller, recorder).
     #[arg(long, value_name = "ROLE=K", value_parser = parse_role_cpu)]
     pub cpu: Vec<(String, usize)>,
+    /// Realtime: the simulator plant spends the last N µs before each
+    /// sampling instant polling instead of sleeping (`plant --spin-us`;
+    /// an external plant does this on its own).
+    #[arg(long, value_name = "N")]
+    pub spin_us: Option<u64>,
     /// Write each process's per-sample timeline into this directory
     /// (`plant.csv`, `controller.csv`, `recorder.csv`; join them with
     /// `minmax-mpc timeline DIR`).
@@ -135,7 +140,18 @@ where
             return Err(bad_input("--run-id '': must not be empty"));
         }
     }
+    if let (Some(n), PlantSource::External) = (args.spin_us, s.plant) {
+        return Err(bad_input(format!(
+            "--spin-us {n}: applies to the simulator plant (--plant sim); an external plant spins on its own"
+        )));
+    }
     let run = check_scenario(system, &mut s, design)?;
+    let delta_us = run.design.sampling_interval() * 1e6;
+    if let Some(n) = args.spin_us.filter(|&n| n as f64 >= delta_us) {
+        return Err(bad_input(format!(
+            "--spin-us {n}: the spin before each instant must be shorter than δ = {delta_us} µs"
+        )));
+    }
     if s.run_id.is_empty() {
         s.run_id = shared::contract::generated_run_id("run");
     }
@@ -246,6 +262,14 @@ impl RunArgs {
                 ]
             })
             .collect()
+    }
+
+    /// `--spin-us N` for the plant if `--spin-us N` was given.
+    pub fn spin_args_of(&self, role: &str) -> Vec<String> {
+        match self.spin_us {
+            Some(n) if role == "plant" => vec!["--spin-us".into(), n.to_string()],
+            _ => Vec::new(),
+        }
     }
 
     /// The real-time flags to pass on to `role`.

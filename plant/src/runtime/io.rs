@@ -44,6 +44,11 @@ pub trait ContractIo {
     fn wait_for_command_coarse(&mut self, timeout: Duration) -> Result<(), PortIoError>;
     /// Sleeps exactly `duration`; `false` on a termination signal.
     fn sleep(&mut self, duration: Duration) -> bool;
+    /// One turn of a busy wait (the spin before an instant): a CPU hint,
+    /// no system call.
+    fn spin(&mut self) {
+        std::hint::spin_loop();
+    }
     /// A termination signal arrived.
     fn terminated(&mut self) -> bool;
     /// A controller has opened the command service.

@@ -96,6 +96,11 @@ pub struct PlantSettings {
     pub raw_latencies: bool,
     /// Do not end the run in Θ (benchmarks: a fixed number of samples).
     pub ignore_target: bool,
+    /// Realtime: the last stretch before each sampling instant is spent
+    /// polling the clock (and the commands) instead of sleeping, which
+    /// takes the OS's wake-up latency out of the instant (`--spin-us`).
+    /// Zero: sleep to the instant.
+    pub spin_before_instant: Duration,
 }
 
 impl PlantSettings {
@@ -106,6 +111,7 @@ impl PlantSettings {
             watchdog_timeout_s: scenario.watchdog_timeout_s_for(delta_s),
             raw_latencies: false,
             ignore_target: false,
+            spin_before_instant: Duration::ZERO,
         }
     }
 }
@@ -612,6 +618,9 @@ pub struct RunOptions {
     pub ignore_target: bool,
     /// How long the ports stay open after the final sample.
     pub linger: Duration,
+    /// Realtime: spin this long before each instant instead of sleeping
+    /// ([`PlantSettings::spin_before_instant`]); keep it well below δ.
+    pub spin_before_instant: Duration,
 }
 
 impl Default for RunOptions {
@@ -620,6 +629,7 @@ impl Default for RunOptions {
             raw_latencies: false,
             ignore_target: false,
             linger: FINAL_LINGER,
+            spin_before_instant: Duration::ZERO,
         }
     }
 }
@@ -665,6 +675,7 @@ where
     let settings = PlantSettings {
         raw_latencies: options.raw_latencies,
         ignore_target: options.ignore_target,
+        spin_before_instant: options.spin_before_instant,
         ..PlantSettings::of(scenario, delta)
     };
     Runtime::new(driver, io, WallClock::new(), model, settings, scenario.mode)?

@@ -2,7 +2,10 @@
 //!
 //! Sample `k` is due at `t_k = start + k δ` (absolute deadlines, so waking
 //! late never shifts later samples). Between `t_k` and `t_{k+1}` the plant
-//! sleeps on the command event service. A simulated driver integrates the
+//! sleeps on the command event service, then with `nanosleep`, and, with a
+//! spin set (`--spin-us`), polls the clock and the commands on the CPU for
+//! the last stretch: the OS's wake-up latency then falls before the
+//! instant instead of after it. A simulated driver integrates the
 //! interval at `t_{k+1}` with whatever [`Watchdog`] says was held (the
 //! ground truth is published), then sample `k + 1` follows. A wall-clock
 //! driver (a robot) is told what to hold at `t_k` and again the moment a
@@ -41,6 +44,7 @@ where
             return Ok(());
         }
         let delta = self.delta();
+        let spin = self.settings().spin_before_instant;
         let wall_clock = D::TIMING == DriverTiming::WallClock;
         let mut watchdog = Watchdog::<M>::new(self.settings().watchdog_timeout_s, delta);
         let start = self.clock().now();
@@ -81,18 +85,23 @@ where
                     break;
                 }
                 let remaining = deadline - now;
-                if remaining > FINE_WAIT {
+                if remaining <= spin {
+                    // The last stretch is spent on the CPU (`--spin-us`):
+                    // commands and the clock are polled each turn.
+                    self.io().spin();
+                } else if remaining - spin > FINE_WAIT {
                     // Sleep on the command events until shortly before the
                     // deadline (the epoll timeout rounds up to whole ms). The
                     // WaitSet consumes a termination signal: stop on it. Any
                     // other error (a broken event service) leaves the decision
                     // to the termination check below.
-                    let waited = self.io().wait_for_command(remaining - FINE_WAIT);
+                    let waited = self.io().wait_for_command(remaining - spin - FINE_WAIT);
                     if matches!(waited, Err(PortIoError::Terminated { .. })) {
                         return Ok(());
                     }
-                } else if !self.io().sleep(remaining) {
-                    // The last stretch is a precise (signal-aware) nanosleep.
+                } else if !self.io().sleep(remaining - spin) {
+                    // Then a precise (signal-aware) nanosleep to the instant,
+                    // or to the start of the spin.
                     return Ok(());
                 }
                 if self.terminated() {

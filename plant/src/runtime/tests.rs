@@ -41,7 +41,12 @@ struct Log {
     events: Vec<Event>,
     /// Each handshake report with its run id and the samples sent before it.
     reports: Vec<(String, PlantReport, usize)>,
+    /// Turns of the busy wait before an instant.
+    spin_turns: u64,
 }
+
+/// How far the manual clock moves in one turn of the busy wait.
+const SPIN_TURN: Duration = Duration::from_micros(7);
 
 impl Log {
     fn codes(&self, code: EventCode) -> Vec<u64> {
@@ -126,6 +131,10 @@ impl ContractIo for ScriptedIo {
         self.clock.advance(duration + extra);
         true
     }
+    fn spin(&mut self) {
+        self.log.borrow_mut().spin_turns += 1;
+        self.clock.advance(SPIN_TURN);
+    }
     fn terminated(&mut self) -> bool {
         false
     }
@@ -201,6 +210,7 @@ fn settings(max_steps: u64) -> PlantSettings {
         watchdog_timeout_s: 2.0 * DELTA,
         raw_latencies: false,
         ignore_target: true,
+        spin_before_instant: Duration::ZERO,
     }
 }
 
@@ -363,6 +373,59 @@ fn a_late_wake_up_is_an_overrun_and_does_not_shift_later_instants() {
     // The overrun count travels in every later sample.
     assert_eq!(log.sample(3).unwrap().1.overruns, 0);
     assert_eq!(log.sample(7).unwrap().1.overruns, 1);
+}
+
+#[test]
+fn a_spin_before_the_instant_absorbs_a_late_wake_up_shorter_than_it() {
+    // The same late wake-ups as above (5 ms in interval 3, 1 ms in 5), with
+    // the last 6 ms before each instant spun instead of slept: the sleep
+    // ends 6 ms early, so waking up to 5 ms late still leaves the instant to
+    // the spin, and no sample is late by more than one turn of it.
+    let clock = ManualClock::default();
+    let (mut io, log) = ScriptedIo::new(&clock, answering(ms(2.0), 0..0));
+    io.late_wake = vec![(3, ms(5.0)), (5, ms(1.0))];
+    let sim = Simulator::new(
+        model(),
+        DisturbanceSpec::None,
+        Unicycle::state(0.5, 0.2, 1.0),
+    );
+    let spun = PlantSettings {
+        spin_before_instant: ms(6.0),
+        ..settings(8)
+    };
+    let runtime = Runtime::new(sim, io, clock, model(), spun, ClockMode::Realtime).unwrap();
+    let stats = runtime.run(Duration::ZERO).unwrap();
+    let log = log.borrow();
+    for k in 1..8 {
+        let published = log.sample(k).unwrap().0;
+        assert!(
+            published >= instant(k) && published < instant(k) + SPIN_TURN,
+            "sample {k} at {published:?}, its instant {:?}",
+            instant(k)
+        );
+    }
+    assert_eq!(stats.overruns, 0);
+    assert!(log.codes(EventCode::DeadlineOverrun).is_empty());
+    // About 6 ms of 7 µs turns per interval (less where a wake-up was late).
+    let turns_per_interval = log.spin_turns as f64 / 7.0;
+    assert!(
+        (600.0..=860.0).contains(&turns_per_interval),
+        "{turns_per_interval} turns per interval"
+    );
+}
+
+#[test]
+fn without_a_spin_the_plant_never_busy_waits() {
+    let clock = ManualClock::default();
+    let (io, log) = ScriptedIo::new(&clock, answering(ms(2.0), 0..0));
+    let sim = Simulator::new(
+        model(),
+        DisturbanceSpec::None,
+        Unicycle::state(0.5, 0.2, 1.0),
+    );
+    let runtime = Runtime::new(sim, io, clock, model(), settings(8), ClockMode::Realtime).unwrap();
+    runtime.run(Duration::ZERO).unwrap();
+    assert_eq!(log.borrow().spin_turns, 0);
 }
 
 #[test]
