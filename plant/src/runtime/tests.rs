@@ -349,20 +349,25 @@ fn a_simulator_integrates_with_what_the_watchdog_held_when_commands_stop() {
     assert_eq!(stats.watchdog_trips, 1);
 }
 
-#[test]
-fn a_late_wake_up_is_an_overrun_and_does_not_shift_later_instants() {
+/// A realtime run of 8 intervals under `settings` whose last sleep of
+/// interval 3 wakes 5 ms (0.31 δ) late and of interval 5 1 ms (0.06 δ,
+/// within the 0.1 δ tolerance).
+fn run_with_late_wake_ups(settings: PlantSettings) -> (PlantStats, Rc<RefCell<Log>>) {
     let clock = ManualClock::default();
     let (mut io, log) = ScriptedIo::new(&clock, answering(ms(2.0), 0..0));
-    // The last sleep of interval 3 wakes 5 ms (0.31 δ) late; of interval 5
-    // 1 ms (0.06 δ, within the 0.1 δ tolerance).
     io.late_wake = vec![(3, ms(5.0)), (5, ms(1.0))];
     let sim = Simulator::new(
         model(),
         DisturbanceSpec::None,
         Unicycle::state(0.5, 0.2, 1.0),
     );
-    let runtime = Runtime::new(sim, io, clock, model(), settings(8), ClockMode::Realtime).unwrap();
-    let stats = runtime.run(Duration::ZERO).unwrap();
+    let runtime = Runtime::new(sim, io, clock, model(), settings, ClockMode::Realtime).unwrap();
+    (runtime.run(Duration::ZERO).unwrap(), log)
+}
+
+#[test]
+fn a_late_wake_up_is_an_overrun_and_does_not_shift_later_instants() {
+    let (stats, log) = run_with_late_wake_ups(settings(8));
     let log = log.borrow();
     assert_eq!(log.sample(4).unwrap().0, instant(4) + ms(5.0));
     assert_eq!(log.sample(5).unwrap().0, instant(5), "absolute deadlines");
@@ -381,20 +386,10 @@ fn a_spin_before_the_instant_absorbs_a_late_wake_up_shorter_than_it() {
     // the last 6 ms before each instant spun instead of slept: the sleep
     // ends 6 ms early, so waking up to 5 ms late still leaves the instant to
     // the spin, and no sample is late by more than one turn of it.
-    let clock = ManualClock::default();
-    let (mut io, log) = ScriptedIo::new(&clock, answering(ms(2.0), 0..0));
-    io.late_wake = vec![(3, ms(5.0)), (5, ms(1.0))];
-    let sim = Simulator::new(
-        model(),
-        DisturbanceSpec::None,
-        Unicycle::state(0.5, 0.2, 1.0),
-    );
-    let spun = PlantSettings {
+    let (stats, log) = run_with_late_wake_ups(PlantSettings {
         spin_before_instant: ms(6.0),
         ..settings(8)
-    };
-    let runtime = Runtime::new(sim, io, clock, model(), spun, ClockMode::Realtime).unwrap();
-    let stats = runtime.run(Duration::ZERO).unwrap();
+    });
     let log = log.borrow();
     for k in 1..8 {
         let published = log.sample(k).unwrap().0;
