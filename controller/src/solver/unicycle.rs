@@ -549,16 +549,13 @@ impl Phase<'_> {
             store_cone(self.model, memo, px, py, key);
         }
         let (bisector, reach) = (memo.data[0], memo.data[1]);
-        let dt = params.delta;
-        let in_disk = radius_at_most(px, py, params.eps1);
-        let inside_x = radius_at_most(px, py, params.radius);
-        let position_cost = (px * px + py * py) * dt;
-        // The level's terms, copied out of the memo while `d` stays the
-        // same (the memo is keyed by the bits of `d` and `δ`).
-        if !inside_x {
+        if !radius_at_most(px, py, params.radius) {
             // Not after a rotation that stayed in X: the general path.
             return PhaseEnd::Changed(x, acc, k);
         }
+        let dt = params.delta;
+        let in_disk = radius_at_most(px, py, params.eps1);
+        let position_cost = (px * px + py * py) * dt;
         // The terms of the level and direction, while both stay the same
         // (the memo is keyed by the bits of `d` and `δ`).
         let first_d = d_at(k)[0];
