@@ -112,13 +112,14 @@ pub fn remove_stuck_services_once_aged(
 ) -> std::io::Result<Vec<String>> {
     let mut removed = Vec::new();
     // A second young file can only come from a creator that started after
-    // the first sweep; three sweeps bound the wait whatever happens.
-    for _ in 0..3 {
+    // the first sweep; three sweeps bound the wait whatever happens (no
+    // sleep after the last one: nothing would look again).
+    for last in [false, false, true] {
         let sweep = remove_service_files(&belongs, HALF_CREATED_MIN_AGE, true)?;
         removed.extend(sweep.removed);
         match sweep.spared_for_age {
-            Some(wait) => std::thread::sleep(wait + SWEEP_MARGIN),
-            None => break,
+            Some(wait) if !last => std::thread::sleep(wait + SWEEP_MARGIN),
+            _ => break,
         }
     }
     Ok(removed)
